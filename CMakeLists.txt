@@ -6,6 +6,7 @@
 #   toda_augment  augment/  Eigen, spdlog, yaml-cpp           (no LibTorch, no gRPC)
 #   toda_proto    proto/    Protobuf, gRPC                    (generated code only)
 #   toda_model    model/    toda_augment, LibTorch, CUDA      (no gRPC)
+#   toda_eval     model/eval/ toda_augment                    (metrics: no LibTorch, no gRPC)
 #   toda_server   server/   toda_proto, SQLite, prometheus    (no LibTorch)
 #   toda_worker   worker/   toda_model, toda_proto, c10d      (trainer + augmenter)
 #   toda_client   client/   toda_proto                        (no LibTorch)

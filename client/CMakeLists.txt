@@ -1,12 +1,19 @@
-# toda_client: the `toda` command line. The library holds no LibTorch; the
-# executable links the worker so that one binary can also run the local
-# cluster's processes.
-add_library(toda_client child_process.cpp data_commands.cpp synth_command.cpp)
+# toda_client: the `toda` command line. The library holds no LibTorch: every
+# client/*.cpp except toda_main.cpp belongs to it (globbed). Commands that run
+# the model in-process (training, detection) live in client/with_model/ and are
+# compiled into the executable, which links the worker so that one binary can
+# also run the local cluster's processes.
+file(GLOB TODA_CLIENT_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cpp")
+list(REMOVE_ITEM TODA_CLIENT_SOURCES
+  "${CMAKE_CURRENT_SOURCE_DIR}/toda_main.cpp"
+  "${CMAKE_CURRENT_SOURCE_DIR}/local_cluster.cpp")
+add_library(toda_client ${TODA_CLIENT_SOURCES})
 target_include_directories(toda_client PUBLIC "${CMAKE_SOURCE_DIR}")
 target_link_libraries(toda_client
-  PUBLIC toda_proto toda_augment CLI11::CLI11 nlohmann_json::nlohmann_json
+  PUBLIC toda_proto toda_augment toda_eval CLI11::CLI11 nlohmann_json::nlohmann_json
   PRIVATE toda_warnings)
 
-add_executable(toda toda_main.cpp local_cluster.cpp)
+file(GLOB TODA_CLIENT_MODEL_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/with_model/*.cpp")
+add_executable(toda toda_main.cpp local_cluster.cpp ${TODA_CLIENT_MODEL_SOURCES})
 target_link_libraries(toda PRIVATE toda_client toda_server toda_worker CLI11::CLI11 toda_warnings)
 set_target_properties(toda PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")

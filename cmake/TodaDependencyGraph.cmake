@@ -47,6 +47,7 @@ function(toda_check_dependency_graph)
   # augment/ may parse Protobuf (the Waymo Frame subset) but never speaks gRPC.
   _toda_forbid(toda_augment ${torch} ${rpc})
   _toda_forbid(toda_model ${rpc})
+  _toda_forbid(toda_eval ${torch} ${rpc})
   _toda_forbid(toda_server ${torch})
   _toda_forbid(toda_client ${torch})
   _toda_forbid(toda_proto ${torch})
