@@ -28,6 +28,16 @@ double point_azimuth(double x, double y) {
   return a >= M_PI ? -M_PI : a;
 }
 
+double azimuth_of_diamond(double d) {
+  double x, y;
+  if (d < 1) x = 1 - d, y = d;
+  else if (d < 2) x = 1 - d, y = 2 - d;
+  else if (d < 3) x = d - 3, y = 2 - d;
+  else x = d - 3, y = d - 4;
+  const double a = std::atan2(y, x);
+  return a < 0 ? a + kTwoPi : a;
+}
+
 bool AzimuthSector::contains(double azimuth) const {
   return wrap_positive(azimuth - start) < width;
 }

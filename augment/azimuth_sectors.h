@@ -16,6 +16,7 @@
 // uniform01 only, so a seed gives the same sectors on every platform.
 #pragma once
 
+#include <cmath>
 #include <utility>
 #include <vector>
 
@@ -27,6 +28,18 @@ namespace toda::augment {
 double point_azimuth(double x, double y);
 // Any angle wrapped into [-pi, pi).
 double wrap_azimuth(double radians);
+
+// A pseudo-angle of the direction (x, y): a value in [0, 4) that grows
+// strictly with the azimuth measured counter-clockwise from +x in [0, 2 pi)
+// (0 at +x, 1 at +y, 2 at -x, 3 at -y), from one division and no libm; (0, 0)
+// gives 0. Fast paths bin it and confirm, or fall back to atan2, wherever
+// rounding could matter. azimuth_of_diamond inverts it (through atan2).
+inline double diamond_angle(double x, double y) {
+  if (y >= 0) return x >= 0 ? (x + y > 0 ? y / (x + y) : 0.0) : 1.0 - x / (y - x);
+  return x < 0 ? 2.0 - y / (-x - y) : 3.0 + x / (x - y);
+}
+// The azimuth in [0, 2 pi) of the direction whose diamond angle is d in [0, 4).
+double azimuth_of_diamond(double d);
 // Any angle wrapped into [0, 2 pi).
 double wrap_positive(double radians);
 

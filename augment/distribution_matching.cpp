@@ -2,11 +2,17 @@
 
 #include <algorithm>
 #include <cmath>
-#include <functional>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
 #include <string>
 
+#include "augment/azimuth_sectors.h"
 #include "augment/data/dataset.h"
 #include "augment/data/geometry.h"
+#include "augment/finite_coordinates.h"
 
 namespace toda::augment {
 
@@ -109,8 +115,16 @@ class BeamLocator {
     hi_ = slopes_.front();
     const double span = hi_ - slopes_.back();
     scale_ = span > 0 ? static_cast<double>(kBins) / span : 0.0;
+    // table_[i] = the number of slopes strictly above hi - i / scale: the
+    // bin tops decrease with i, so one walk over the slopes fills it.
     table_.resize(kBins);
-    for (int i = 0; i < kBins; ++i) table_[static_cast<std::size_t>(i)] = count_above(hi_ - i / (scale_ > 0 ? scale_ : 1.0));
+    const double step = 1.0 / (scale_ > 0 ? scale_ : 1.0);
+    std::size_t above = 0;
+    for (int i = 0; i < kBins; ++i) {
+      const double t = hi_ - i * step;
+      while (above < slopes_.size() && slopes_[above] > t) ++above;
+      table_[static_cast<std::size_t>(i)] = static_cast<int>(above);
+    }
   }
   // Number of boundaries strictly above the slope z / rho.
   int beam(double x, double y, double z) const {
@@ -122,6 +136,9 @@ class BeamLocator {
     if (t < slopes_.back()) return last;
     const double u = (hi_ - t) * scale_;
     int b = table_[static_cast<std::size_t>(std::min<double>(kBins - 1, std::max(0.0, u)))];
+    // A bin holds at most one boundary for any real beam table: one
+    // branch-free step, then walks that almost never run.
+    b += (b < last && slopes_[static_cast<std::size_t>(std::min(b, last - 1))] > t) ? 1 : 0;
     while (b < last && slopes_[static_cast<std::size_t>(b)] > t) ++b;
     while (b > 0 && slopes_[static_cast<std::size_t>(b - 1)] <= t) --b;
     return b;
@@ -129,10 +146,6 @@ class BeamLocator {
 
  private:
   static constexpr int kBins = 4096;
-  int count_above(double t) const {
-    return static_cast<int>(std::lower_bound(slopes_.begin(), slopes_.end(), t, std::greater<double>()) -
-                            slopes_.begin());
-  }
   std::vector<double> slopes_;
   std::vector<int> table_;
   double hi_ = 0;
@@ -146,6 +159,74 @@ inline int column_of(double azimuth, double inv_resolution, int columns) {
   const int c = static_cast<int>(u * inv_resolution);
   return c < columns ? c : columns - 1;
 }
+
+// column_of(atan2(y, x)) without atan2 for almost every point. The
+// direction's diamond angle picks a bin (narrower than a column for up to
+// about 6400 columns) whose first direction's column c is tabulated; the
+// point's column is c or the next one clockwise, and two cross products with
+// the column's boundary directions confirm which. A point within ~1e-9 rad
+// of a boundary, or confirmed by neither, takes the exact atan2 path, so the
+// answer always equals the exact one. The tables depend on the column count
+// only and are built once per count.
+class ColumnLocator {
+ public:
+  explicit ColumnLocator(const SensorModel& sensor)
+      : table_(table_for(sensor.columns)), columns_(sensor.columns), inv_resolution_(1.0 / sensor.azimuth_resolution()) {}
+
+  int column(double x, double y) const {
+    const double r = std::abs(x) + std::abs(y);  // >= the norm: the margin is conservative
+    if (columns_ >= 3 && r > 0) {
+      const double margin = kMargin * r;
+      const double u = diamond_angle(x, y) * (kBins / 4.0);  // [0, kBins] for a finite direction
+      const int b = u < kBins ? static_cast<int>(u) : kBins - 1;
+      int c = table_->first_column[static_cast<std::size_t>(b)];
+      for (int attempt = 0; attempt < 2; ++attempt) {
+        const std::size_t k = static_cast<std::size_t>(c);
+        const double above_lower = table_->bx[k + 1] * y - table_->by[k + 1] * x;  // r sin(az - lower boundary)
+        const double below_upper = x * table_->by[k] - y * table_->bx[k];          // r sin(upper boundary - az)
+        if (above_lower > margin && below_upper > margin) return c;
+        c = c == 0 ? columns_ - 1 : c - 1;
+      }
+    }
+    return column_of(std::atan2(y, x), inv_resolution_, columns_);
+  }
+
+ private:
+  static constexpr int kBins = 16384;
+  static constexpr double kMargin = 1e-9;  // radians; far above the rounding of cos, sin and atan2
+  struct Table {
+    std::vector<double> bx, by;         // boundary k at azimuth pi - k * resolution, k = 0..columns
+    std::vector<int> first_column;      // per diamond bin: the column of its first direction
+  };
+  static std::shared_ptr<const Table> table_for(int columns) {
+    static std::mutex mutex;
+    static std::map<int, std::shared_ptr<const Table>> cache;
+    const std::lock_guard<std::mutex> lock(mutex);
+    auto& slot = cache[columns];
+    if (!slot) {
+      auto t = std::make_shared<Table>();
+      const double resolution = 2.0 * M_PI / static_cast<double>(columns);
+      t->bx.resize(static_cast<std::size_t>(columns) + 1);
+      t->by.resize(t->bx.size());
+      for (int k = 0; k <= columns; ++k) {
+        const double a = M_PI - k * resolution;
+        t->bx[static_cast<std::size_t>(k)] = std::cos(a);
+        t->by[static_cast<std::size_t>(k)] = std::sin(a);
+      }
+      t->first_column.resize(kBins);
+      for (int b = 0; b < kBins; ++b) {
+        double a = azimuth_of_diamond(4.0 * b / kBins);  // [0, 2 pi)
+        if (a >= M_PI) a -= 2.0 * M_PI;                   // atan2's range
+        t->first_column[static_cast<std::size_t>(b)] = column_of(a, 1.0 / resolution, columns);
+      }
+      slot = std::move(t);
+    }
+    return slot;
+  }
+  std::shared_ptr<const Table> table_;
+  int columns_;
+  double inv_resolution_;
+};
 
 }  // namespace
 
@@ -167,34 +248,83 @@ Frame convert_to_target_sensor(const Frame& scan, const SensorModel& source, con
   const bool has_ring = scan.points.has_ring();
   const std::int64_t n = scan.points.size();
   const auto& xyzi = scan.points.xyzi;
-  const BeamLocator locator(source);
-  const double inv_resolution = 1.0 / source.azimuth_resolution();
+  const bool gate = options.apply_target_range;
+  const double min_range2 = target.min_range * target.min_range, max_range2 = target.max_range * target.max_range;
+  const ColumnLocator columns(source);
+  std::optional<BeamLocator> locator;
+  if (!has_ring) locator.emplace(source);
+  const int source_beams = source.beams();
+  const std::int16_t* ring_in = has_ring ? scan.points.ring.data() : nullptr;
+  const int* row_to_ring = sampling.row_to_ring.data();
+  const char* keep_column = sampling.keep_column.data();
 
-  std::vector<std::int64_t> kept;
-  std::vector<std::int16_t> rings;
-  kept.reserve(static_cast<std::size_t>(n / 4 + 16));
-  rings.reserve(kept.capacity());
-  for (std::int64_t i = 0; i < n; ++i) {
-    const Eigen::Vector3d p(xyzi(i, 0), xyzi(i, 1), xyzi(i, 2));
-    if (!p.allFinite())
-      throw DatasetError(where + ": point " + std::to_string(i) + " has a non-finite coordinate");
-    const Eigen::Vector3d q = rot * p + trans;
-    int row;
-    if (has_ring) {
-      row = scan.points.ring[static_cast<std::size_t>(i)];
-      if (row < 0 || row >= source.beams())
-        throw DatasetError(where + ": point " + std::to_string(i) + " has ring " + std::to_string(row) +
-                           " outside the source's " + std::to_string(source.beams()) + " beams");
-    } else {
-      row = locator.beam(q.x(), q.y(), q.z());
+  // Two passes with branch-free compaction, so that no data-dependent branch
+  // stalls the pipeline. Pass 1 (every point): validate, find the row and
+  // its target ring, keep the points of kept rows. Pass 2 (those): range
+  // gate and column.
+  std::unique_ptr<std::int64_t[]> candidates(new std::int64_t[static_cast<std::size_t>(n)]);
+  std::unique_ptr<std::int16_t[]> candidate_rings(new std::int16_t[static_cast<std::size_t>(n)]);
+  // Every dataset's frame differs from its sensor's by a translation only:
+  // then q = p + t.
+  const bool pure_translation = rot == Eigen::Matrix3d::Identity();
+  auto to_sensor_frame = [&](const float* p) -> Eigen::Vector3d {
+    const Eigen::Vector3d v(p[0], p[1], p[2]);
+    return pure_translation ? Eigen::Vector3d(v + trans) : Eigen::Vector3d(rot * v + trans);
+  };
+  std::int64_t m = 0;
+  FiniteCoordinates finite;
+  std::uint32_t bad_ring = 0;
+  const float* row_ptr = xyzi.data();
+  std::int64_t* cand = candidates.get();
+  std::int16_t* cand_ring = candidate_rings.get();
+  if (ring_in) {
+    for (std::int64_t i = 0; i < n; ++i, row_ptr += 4) {
+      finite.add(row_ptr);
+      const int row = ring_in[i];
+      const bool valid = row >= 0 && row < source_beams;
+      bad_ring |= valid ? 0u : 1u;
+      const int ring = row_to_ring[valid ? row : 0];
+      cand[m] = i;
+      cand_ring[m] = static_cast<std::int16_t>(ring);
+      m += ring >= 0 ? 1 : 0;
     }
-    const int ring = sampling.row_to_ring[static_cast<std::size_t>(row)];
-    if (ring < 0) continue;
-    const int column = column_of(std::atan2(q.y(), q.x()), inv_resolution, source.columns);
-    if (!sampling.keep_column[static_cast<std::size_t>(column)]) continue;
-    kept.push_back(i);
-    rings.push_back(static_cast<std::int16_t>(ring));
+  } else {
+    for (std::int64_t i = 0; i < n; ++i, row_ptr += 4) {
+      finite.add(row_ptr);
+      const Eigen::Vector3d q = to_sensor_frame(row_ptr);
+      const int ring = row_to_ring[locator->beam(q.x(), q.y(), q.z())];
+      cand[m] = i;
+      cand_ring[m] = static_cast<std::int16_t>(ring);
+      m += ring >= 0 ? 1 : 0;
+    }
   }
+  if (finite.any_bad() || bad_ring) {
+    // The first offending point, in the order the checks would meet it.
+    for (std::int64_t i = 0; i < n; ++i) {
+      if (!xyzi.row(i).head<3>().allFinite())
+        throw DatasetError(where + ": point " + std::to_string(i) + " has a non-finite coordinate");
+      if (ring_in && (ring_in[i] < 0 || ring_in[i] >= source_beams))
+        throw DatasetError(where + ": point " + std::to_string(i) + " has ring " + std::to_string(ring_in[i]) +
+                           " outside the source's " + std::to_string(source_beams) + " beams");
+    }
+  }
+  std::vector<std::int64_t> kept(static_cast<std::size_t>(m));
+  std::vector<std::int16_t> rings(static_cast<std::size_t>(m));
+  std::size_t k = 0;
+  for (std::int64_t j = 0; j < m; ++j) {
+    const std::int64_t i = candidates[static_cast<std::size_t>(j)];
+    const Eigen::Vector3d q = to_sensor_frame(xyzi.data() + 4 * i);
+    bool keep = keep_column[columns.column(q.x(), q.y())] != 0;
+    if (gate) {
+      const double r2 = q.squaredNorm();
+      keep = keep && r2 >= min_range2 && r2 <= max_range2;
+    }
+    kept[k] = i;
+    rings[k] = candidate_rings[static_cast<std::size_t>(j)];
+    k += keep ? 1 : 0;
+  }
+  kept.resize(k);
+  rings.resize(k);
 
   Frame out = toda::data::frame_header(scan);
   out.sensor = target.name;

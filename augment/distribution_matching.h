@@ -27,6 +27,16 @@
 // Beam inference compares the point's slope z / rho with the slopes of the
 // mid-angles between source beams (no atan2): the nearest beam, ties to the
 // upper one, as beam_index_for_inclination, up to rounding on a boundary.
+// The column is that of atan2 in the source frame, found through a table of
+// azimuth bins and confirmed by cross products with the column's edges
+// (atan2 itself only within ~1e-9 rad of an edge), so it is exact.
+//
+// Range gate (optional, off by default): with apply_target_range, points
+// whose distance from the source sensor's origin lies outside the target's
+// [min_range, max_range] are dropped too, since the target sensor returns
+// nothing there (KITTI's HDL-64E reaches 120 m, nuScenes' HDL-32E 70 m).
+// Detectors crop far closer than either, so training is unaffected either
+// way; fidelity measurements (bench/augment/ldm_fidelity_bench.cpp) turn it on.
 //
 // Boxes: num_points is recounted on the converted scan and boxes with fewer
 // than min_points are dropped (default 1: the reference's empty-box filter,
@@ -64,6 +74,7 @@ struct LdmOptions {
   int column_ratio = 0;
   int min_points = 1;             // boxes with fewer points after conversion are dropped
   bool shift_mount_height = false;
+  bool apply_target_range = false;  // also drop points outside the target's [min_range, max_range]
   // Maps the scan's coordinates to the source sensor's frame; when unset,
   // frame_to_sensor_transform(scan.dataset, source).
   std::optional<Eigen::Isometry3d> frame_to_sensor;

@@ -21,6 +21,15 @@ enum class SeedPurpose : std::uint64_t {
   kAdversarial = 5,
   kCutMix = 6,
   kSynthetic = 7,
+  // The YAML augmentation pipeline's ops (augment/augment_pipeline.h); each
+  // op's stream is further keyed by its stream number and input.
+  kGtSampling = 8,
+  kShuffle = 9,
+  kRandomFlip = 10,
+  kRandomRotation = 11,
+  kRandomScaling = 12,
+  kRandomTranslation = 13,
+  kPipelineGate = 14,  // an op's apply-or-skip draw (its probability)
 };
 
 // SplitMix64's finaliser: a bijective 64-bit mix with full avalanche.

@@ -1,9 +1,14 @@
 #include "augment/target_mix.h"
 
 #include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <string>
 
 #include "augment/data/dataset.h"
 #include "augment/data/geometry.h"
+#include "augment/finite_coordinates.h"
 
 namespace toda::augment {
 
@@ -59,21 +64,199 @@ SectorRelation relation_to_all(const Box3D& box, const std::vector<AzimuthSector
   return result;
 }
 
-// Per point: 1 when its azimuth lies in some sector. Throws DatasetError on
-// a non-finite coordinate (`role` names the frame in the message).
-std::vector<char> in_any_sector(const Frame& frame, const char* role, const std::vector<AzimuthSector>& sectors) {
-  const PointCloud& points = frame.points;
-  const std::int64_t n = points.size();
-  std::vector<char> in(static_cast<std::size_t>(n), 0);
-  const SectorLookup lookup(sectors);
-  for (std::int64_t i = 0; i < n; ++i) {
-    if (!points.xyzi.row(i).head<3>().allFinite())
-      throw toda::data::DatasetError(std::string("TargetMix: ") + role + " frame '" + frame.frame_id + "' point " +
-                                     std::to_string(i) + " has a non-finite coordinate");
-    in[static_cast<std::size_t>(i)] = lookup.index_of(points.xyzi(i, 0), points.xyzi(i, 1)) >= 0 ? 1 : 0;
-  }
-  return in;
+constexpr int kDiamondBins = 4096;
+
+// The azimuth (in [0, 2 pi)) of the middle of each diamond-angle bin, computed once.
+const std::array<double, kDiamondBins>& diamond_bin_centres() {
+  static const std::array<double, kDiamondBins> centres = [] {
+    std::array<double, kDiamondBins> c{};
+    for (int b = 0; b < kDiamondBins; ++b) c[static_cast<std::size_t>(b)] = azimuth_of_diamond(4.0 * (b + 0.5) / kDiamondBins);
+    return c;
+  }();
+  return centres;
 }
+
+// The bin of a direction; any bin for a non-finite one (never out of range).
+inline int diamond_bin(double x, double y) {
+  const double u = diamond_angle(x, y) * (kDiamondBins / 4.0);
+  return u >= 0 && u < kDiamondBins ? static_cast<int>(u) : (u >= kDiamondBins ? kDiamondBins - 1 : 0);
+}
+
+// Per point: 1 when its azimuth lies in some sector, exactly as
+// SectorLookup::index_of(x, y) >= 0. Fast path: the point's diamond angle
+// picks one of kDiamondBins bins (each 1 to 2 mrad of azimuth), marked
+// inside or outside, or mixed when a sector boundary lies in the bin or in
+// one of its two neighbours (so every direction within far more than the
+// rounding of either path is on the same side of every boundary); points in
+// mixed bins, and the origin, take SectorLookup.
+class SectorMask {
+ public:
+  explicit SectorMask(const std::vector<AzimuthSector>& sectors) : lookup_(sectors) {
+    constexpr double kTwoPi = 2.0 * M_PI;
+    const auto& centres = diamond_bin_centres();
+    bool everything = false;
+    for (const AzimuthSector& s : sectors) everything = everything || s.width >= kTwoPi;
+    for (int b = 0; b < kDiamondBins; ++b) {
+      const double c = centres[static_cast<std::size_t>(b)];
+      bool in = everything;
+      for (const AzimuthSector& s : sectors) {
+        double d = c - s.start;  // c in [0, 2 pi), start in [-pi, pi): d in (-pi, 3 pi)
+        if (d >= kTwoPi) d -= kTwoPi;
+        if (d < 0) d += kTwoPi;
+        in = in || d < s.width;
+      }
+      bins_[static_cast<std::size_t>(b)] = in ? kInside : kOutside;
+    }
+    if (everything) return;
+    for (const AzimuthSector& s : sectors)
+      for (const double a : {s.start, s.start + s.width}) {
+        const int b = diamond_bin(std::cos(a), std::sin(a));
+        for (const int k : {b - 1, b, b + 1})
+          bins_[static_cast<std::size_t>((k + kDiamondBins) % kDiamondBins)] = kMixed;
+      }
+  }
+
+  // `bin` = diamond_bin(x, y).
+  bool inside(double x, double y, int bin) const {
+    if (x != 0 || y != 0) {
+      const std::uint8_t state = bins_[static_cast<std::size_t>(bin)];
+      if (state != kMixed) return state == kInside;
+    }
+    return lookup_.index_of(x, y) >= 0;
+  }
+
+ private:
+  static constexpr std::uint8_t kOutside = 0, kInside = 1, kMixed = 2;
+  SectorLookup lookup_;
+  std::array<std::uint8_t, kDiamondBins> bins_{};
+};
+
+// The diamond bins a point inside some box of `boxes` can fall in: those
+// the arc of each footprint reaches, plus one bin either side (all of them
+// for a footprint around the origin). A footprint is convex, so every point
+// of it lies within the arc its corners span.
+std::vector<char> bins_reached(const std::vector<Box3D>& boxes) {
+  std::vector<char> reached(kDiamondBins, 0);
+  for (const Box3D& box : boxes) {
+    const Arc arc = box_arc(box);
+    if (arc.everywhere || !(arc.span < M_PI)) return std::vector<char>(kDiamondBins, 1);
+    const int first = diamond_bin(std::cos(arc.start), std::sin(arc.start));
+    const double end = arc.start + arc.span;
+    const int last = diamond_bin(std::cos(end), std::sin(end));
+    const int count = (last - first + kDiamondBins) % kDiamondBins;
+    for (int k = -1; k <= count + 1; ++k) reached[static_cast<std::size_t>((first + k + kDiamondBins) % kDiamondBins)] = 1;
+  }
+  return reached;
+}
+
+// Points that may lie in some box of a set (their bin is reached), copied
+// out so that the batched box tests of geometry.h run on these only.
+struct Candidates {
+  std::vector<std::int64_t> rows;  // rows in the scanned cloud
+  toda::data::PointMatrix xyzi;
+
+  void copy_rows(const toda::data::PointMatrix& points) {
+    xyzi.resize(static_cast<Eigen::Index>(rows.size()), 4);
+    const float* src = points.data();
+    float* dst = xyzi.data();
+    for (std::size_t k = 0; k < rows.size(); ++k) std::memcpy(dst + 4 * k, src + 4 * rows[k], 4 * sizeof(float));
+  }
+};
+
+// One pass over a scan: per point, whether it starts in the mix (its azimuth
+// inside some sector, or outside every one with `outside`) and its diamond
+// bin; the points in `reach`ed bins become candidates (only those in the mix
+// with `only_kept`). Throws DatasetError naming the first point with a
+// non-finite coordinate (`role` names the frame).
+struct ScanPass {
+  std::vector<char> keep;
+  std::vector<std::uint16_t> bins;
+  Candidates candidates;
+};
+ScanPass scan_pass(const Frame& frame, const char* role, const SectorMask& mask, bool outside,
+                   const std::vector<char>& reach, bool only_kept) {
+  ScanPass pass;
+  const std::int64_t n = frame.points.size();
+  pass.keep.resize(static_cast<std::size_t>(n));
+  pass.bins.resize(static_cast<std::size_t>(n));
+  // Raw pointers in locals: the char stores could otherwise alias the vectors' own.
+  char* keep = pass.keep.data();
+  std::uint16_t* bins = pass.bins.data();
+  const char* reached = reach.data();
+  const bool any_reached = std::find(reach.begin(), reach.end(), 1) != reach.end();
+  FiniteCoordinates finite;
+  const float* p = frame.points.xyzi.data();
+  for (std::int64_t i = 0; i < n; ++i, p += 4) {
+    finite.add(p);
+    const float x = p[0], y = p[1];
+    const int bin = diamond_bin(x, y);
+    bins[i] = static_cast<std::uint16_t>(bin);
+    const bool k = mask.inside(x, y, bin) != outside;
+    keep[i] = k;
+    if (any_reached && reached[bin] && (k || !only_kept)) pass.candidates.rows.push_back(i);
+  }
+  if (finite.any_bad())
+    for (std::int64_t i = 0; i < n; ++i)
+      if (!frame.points.xyzi.row(i).head<3>().allFinite())
+        throw toda::data::DatasetError(std::string("TargetMix: ") + role + " frame '" + frame.frame_id +
+                                       "' point " + std::to_string(i) + " has a non-finite coordinate");
+  pass.candidates.copy_rows(frame.points.xyzi);
+  return pass;
+}
+
+// The rows of `keep` that are set, in order.
+std::vector<std::int64_t> kept_rows(const std::vector<char>& keep) {
+  std::vector<std::int64_t> rows;
+  rows.reserve(static_cast<std::size_t>(std::count(keep.begin(), keep.end(), 1)));
+  for (std::size_t i = 0; i < keep.size(); ++i)
+    if (keep[i]) rows.push_back(static_cast<std::int64_t>(i));
+  return rows;
+}
+
+// The points of a where a.keep is set, then those of b where b.keep is, in
+// one copy (a.select() with b.select() appended, by PointCloud::append's
+// rule: a channel survives when each non-empty part has it). Output points
+// in `reach`ed bins become `candidates` (rows of the output). Firing order
+// keeps the masks in long runs, so the branches predict well.
+PointCloud gather_pair(const PointCloud& a, const ScanPass& pa, const PointCloud& b, const ScanPass& pb,
+                       const std::vector<char>& reach, Candidates* candidates) {
+  const std::size_t na = static_cast<std::size_t>(std::count(pa.keep.begin(), pa.keep.end(), 1));
+  const std::size_t nb = static_cast<std::size_t>(std::count(pb.keep.begin(), pb.keep.end(), 1));
+  const bool ring = (a.has_ring() || na == 0) && (b.has_ring() || nb == 0) && na + nb > 0;
+  const bool time = (a.has_time() || na == 0) && (b.has_time() || nb == 0) && na + nb > 0;
+  PointCloud out;
+  out.xyzi.resize(static_cast<Eigen::Index>(na + nb), 4);
+  if (ring) out.ring.resize(na + nb);
+  if (time) out.time.resize(na + nb);
+  float* xyzi_out = out.xyzi.data();
+  std::int16_t* ring_out = out.ring.data();
+  float* time_out = out.time.data();
+  const char* reached = reach.data();
+  std::int64_t k = 0;
+  auto copy_part = [&](const PointCloud& cloud, const ScanPass& pass) {
+    const float* src = cloud.xyzi.data();
+    const std::int16_t* ring_in = cloud.ring.data();
+    const float* time_in = cloud.time.data();
+    const char* keep = pass.keep.data();
+    const std::uint16_t* bins = pass.bins.data();
+    const std::size_t n = pass.keep.size();
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!keep[i]) continue;
+      std::memcpy(xyzi_out + 4 * k, src + 4 * i, 4 * sizeof(float));
+      if (ring) ring_out[k] = ring_in[i];
+      if (time) time_out[k] = time_in[i];
+      if (reached[bins[i]]) candidates->rows.push_back(k);
+      ++k;
+    }
+  };
+  copy_part(a, pa);
+  copy_part(b, pb);
+  candidates->copy_rows(out.xyzi);
+  return out;
+}
+
+// Radius of the circle around a box's centre that holds its BEV footprint.
+double footprint_radius(const Box3D& box) { return 0.5 * std::hypot(box.size.x(), box.size.y()); }
 
 }  // namespace
 
@@ -88,13 +271,10 @@ std::vector<AzimuthSector> draw_target_mix_sectors(const TargetMixOptions& optio
 
 Frame target_mix_in_sectors(const Frame& source, const Frame& target, const std::vector<AzimuthSector>& sectors,
                             const TargetMixOptions& options, TargetMixInfo* info) {
-  const std::int64_t ns = source.points.size();
-  const std::int64_t nt = target.points.size();
-  // keep_source: source points outside every sector; keep_target: target points inside one.
-  std::vector<char> keep_source = in_any_sector(source, "source", sectors);
-  for (char& k : keep_source) k = !k;
-  std::vector<char> keep_target = in_any_sector(target, "target", sectors);
+  source.points.check_consistent("TargetMix: source frame '" + source.frame_id + "'");
+  target.points.check_consistent("TargetMix: target frame '" + target.frame_id + "'");
 
+  // Boxes first (they need no points): sector relations, then the paste.
   struct OutBox {
     bool from_target;
     int index;
@@ -116,75 +296,86 @@ Frame target_mix_in_sectors(const Frame& source, const Frame& target, const std:
     }
     if (r == SectorRelation::kCut) cut_target.push_back(static_cast<int>(b));
   }
-
-  if (options.enhanced) {
-    std::vector<Box3D> cut_boxes;
-    for (int b : cut_source) cut_boxes.push_back(source.boxes[static_cast<std::size_t>(b)]);
-    for (const auto& rows : toda::data::points_in_boxes(source.points.xyzi, cut_boxes))
-      for (std::int64_t i : rows) keep_source[static_cast<std::size_t>(i)] = 0;
-    cut_boxes.clear();
-    for (int b : cut_target) cut_boxes.push_back(target.boxes[static_cast<std::size_t>(b)]);
-    for (const auto& rows : toda::data::points_in_boxes(target.points.xyzi, cut_boxes))
-      for (std::int64_t i : rows) keep_target[static_cast<std::size_t>(i)] = 0;
-  }
-
+  auto box_of = [&](const OutBox& o) -> const Box3D& {
+    return o.from_target ? target.boxes[static_cast<std::size_t>(o.index)]
+                         : source.boxes[static_cast<std::size_t>(o.index)];
+  };
+  // Footprints farther apart than their radii cannot overlap, so only near
+  // pairs are clipped.
+  std::vector<Box3D> pasted;
   if (options.instance_paste && !target.boxes.empty()) {
-    // The collision checks need boxes only; points are looked up once, for the pasted boxes.
-    auto box_of = [&](const OutBox& o) -> const Box3D& {
-      return o.from_target ? target.boxes[static_cast<std::size_t>(o.index)]
-                           : source.boxes[static_cast<std::size_t>(o.index)];
-    };
-    std::vector<Box3D> pasted;
+    std::vector<double> radius;
+    radius.reserve(chosen.size() + target.boxes.size());
+    for (const OutBox& o : chosen) radius.push_back(footprint_radius(box_of(o)));
     for (std::size_t b = 0; b < target.boxes.size(); ++b) {
       if (target_added[b]) continue;
       const Box3D& candidate = target.boxes[b];
-      const bool collides = std::any_of(chosen.begin(), chosen.end(), [&](const OutBox& o) {
-        return toda::data::bev_iou(box_of(o), candidate) > 0;
-      });
+      const double rc = footprint_radius(candidate);
+      bool collides = false;
+      for (std::size_t k = 0; k < chosen.size() && !collides; ++k) {
+        const Box3D& other = box_of(chosen[k]);
+        const double reach = (radius[k] + rc) * (1.0 + 1e-9) + 1e-9;
+        if ((other.center.head<2>() - candidate.center.head<2>()).squaredNorm() > reach * reach) continue;
+        collides = toda::data::bev_iou(other, candidate) > 0;
+      }
       if (collides) continue;
       chosen.push_back({true, static_cast<int>(b), true});
+      radius.push_back(rc);
       target_added[b] = 1;
       pasted.push_back(candidate);
     }
-    if (!pasted.empty()) {
-      for (const auto& rows : toda::data::points_in_boxes(source.points.xyzi, pasted))
-        for (std::int64_t i : rows) keep_source[static_cast<std::size_t>(i)] = 0;
-      for (const auto& rows : toda::data::points_in_boxes(target.points.xyzi, pasted))
-        for (std::int64_t i : rows) keep_target[static_cast<std::size_t>(i)] = 1;
-    }
   }
+  // Source: points of cut boxes (Enhanced Mix) and of pasted boxes leave.
+  // Target: points of pasted boxes join, and otherwise points of cut target
+  // boxes leave (pasted boxes come first, so box_index_of_points gives them
+  // priority).
+  std::vector<Box3D> source_clear;
+  if (options.enhanced)
+    for (int b : cut_source) source_clear.push_back(source.boxes[static_cast<std::size_t>(b)]);
+  source_clear.insert(source_clear.end(), pasted.begin(), pasted.end());
+  std::vector<Box3D> target_boxes = pasted;
+  if (options.enhanced)
+    for (int b : cut_target) target_boxes.push_back(target.boxes[static_cast<std::size_t>(b)]);
 
-  std::vector<std::int64_t> source_idx, target_idx;
-  source_idx.reserve(static_cast<std::size_t>(ns));
-  for (std::int64_t i = 0; i < ns; ++i)
-    if (keep_source[static_cast<std::size_t>(i)]) source_idx.push_back(i);
-  for (std::int64_t i = 0; i < nt; ++i)
-    if (keep_target[static_cast<std::size_t>(i)]) target_idx.push_back(i);
-
-  Frame out = toda::data::frame_header(target);
-  out.frame_id = source.frame_id + "+" + target.frame_id;
-  out.points = source.points.gather(source_idx);
-  out.points.append(target.points.gather(target_idx));
+  // Points: one pass per scan (sectors, and the candidates for those boxes),
+  // the box tests on the candidates, then one gathering pass.
+  const SectorMask mask(sectors);
+  ScanPass src = scan_pass(source, "source", mask, /*outside=*/true, bins_reached(source_clear), /*only_kept=*/true);
+  ScanPass tgt = scan_pass(target, "target", mask, /*outside=*/false, bins_reached(target_boxes), /*only_kept=*/false);
+  if (!source_clear.empty())
+    for (const auto& rows : toda::data::points_in_boxes(src.candidates.xyzi, source_clear))
+      for (std::int64_t k : rows) src.keep[static_cast<std::size_t>(src.candidates.rows[static_cast<std::size_t>(k)])] = 0;
+  if (!target_boxes.empty()) {
+    const std::vector<int> first = toda::data::box_index_of_points(tgt.candidates.xyzi, target_boxes);
+    const int n_pasted = static_cast<int>(pasted.size());
+    for (std::size_t k = 0; k < first.size(); ++k)
+      if (first[k] >= 0) tgt.keep[static_cast<std::size_t>(tgt.candidates.rows[k])] = first[k] < n_pasted ? 1 : 0;
+  }
 
   std::vector<Box3D> boxes;
   boxes.reserve(chosen.size());
-  for (const OutBox& o : chosen)
-    boxes.push_back(o.from_target ? target.boxes[static_cast<std::size_t>(o.index)]
-                                  : source.boxes[static_cast<std::size_t>(o.index)]);
-  const std::vector<int> counts = toda::data::count_points_in_boxes(out.points.xyzi, boxes);
+  for (const OutBox& o : chosen) boxes.push_back(box_of(o));
+  Frame out = toda::data::frame_header(target);
+  out.frame_id = source.frame_id + "+" + target.frame_id;
+  Candidates out_candidates;
+  out.points = gather_pair(source.points, src, target.points, tgt, bins_reached(boxes), &out_candidates);
+  const std::vector<int> counts = toda::data::count_points_in_boxes(out_candidates.xyzi, boxes);
   if (info) {
     *info = TargetMixInfo{};
     info->sectors = sectors;
     info->cut_source_boxes = cut_source;
     info->cut_target_boxes = cut_target;
+    const std::vector<std::int64_t> source_idx = kept_rows(src.keep);
+    const std::vector<std::int64_t> target_idx = kept_rows(tgt.keep);
     info->point_from_target.assign(source_idx.size(), 0);
     info->point_from_target.resize(source_idx.size() + target_idx.size(), 1);
     info->point_index = source_idx;
     info->point_index.insert(info->point_index.end(), target_idx.begin(), target_idx.end());
   }
+  out.boxes.reserve(boxes.size());
   for (std::size_t b = 0; b < boxes.size(); ++b) {
     if (counts[b] < options.min_points) continue;
-    out.boxes.push_back(boxes[b]);
+    out.boxes.push_back(std::move(boxes[b]));
     out.boxes.back().num_points = counts[b];
     if (info) {
       info->box_from_target.push_back(chosen[b].from_target ? 1 : 0);

@@ -5,9 +5,13 @@
 
 #include <exception>
 
+#include "client/augment_command.h"
+#include "client/control_commands.h"
 #include "client/data_commands.h"
+#include "client/eval_commands.h"
 #include "client/local_cluster.h"
 #include "client/synth_command.h"
+#include "client/viz_command.h"
 
 int main(int argc, char** argv) {
   // Logs go to stderr so that stdout carries only results (e.g. `data info --json`).
@@ -37,7 +41,11 @@ int main(int argc, char** argv) {
 
   int exit_code = 0;
   toda::client::add_data_commands(app, exit_code);
+  toda::client::add_eval_commands(app, exit_code);
   toda::client::add_synth_command(app, exit_code);
+  toda::client::add_augment_command(app, exit_code);
+  toda::client::add_viz_commands(app, exit_code);
+  toda::client::add_control_commands(app, exit_code);
 
   CLI11_PARSE(app, argc, argv);
   try {

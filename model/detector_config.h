@@ -36,6 +36,7 @@ struct CenterHeadConfig {
   int head_conv_channels = 64;
   int num_head_convs = 2;  // convs per branch, the last one producing the outputs
   bool with_velocity = false;
+  bool use_bias_before_norm = true;  // the 3x3 convs followed by BN also carry a bias (OpenPCDet's USE_BIAS_BEFORE_NORM)
   double heatmap_init_bias = -2.19;
   double bn_eps = 1e-3;
   double bn_momentum = 0.01;
@@ -89,7 +90,24 @@ struct DetectorConfig {
   std::vector<std::string> class_names() const;
   // The BEV pillar grid: {nx, ny} = range extent / pillar size, rounded.
   std::array<int, 2> grid_size() const;
+  // The head's output grid {W, H} = grid_size() / targets.out_size_factor
+  // (validated to be what the backbone produces).
+  std::array<int, 2> out_grid_size() const;
+  // Channels of every regression map of a task, in HeadOutput order:
+  // center 2, center_z 1, dim 3, rot 2 (+ vel 2): 8 or 10.
+  int regression_channels() const { return head.with_velocity ? 10 : 8; }
 };
+
+// The backbone's output {W, H} for an input grid {nx, ny}: the size every
+// deblock must produce. Throws std::invalid_argument (naming `where`) when
+// the levels do not line up, so that a bad config fails at load, not in
+// the first forward pass.
+std::array<int, 2> backbone_output_size(const BevBackboneConfig& backbone, std::array<int, 2> grid,
+                                        const std::string& where);
+
+// Checks every constraint of the config (load_detector_config calls it);
+// for configs built in code. Throws std::invalid_argument naming the key.
+void validate_detector_config(const DetectorConfig& config, const std::string& where);
 
 // Reads and validates a config YAML (layout: configs/models/README.md).
 // Throws std::invalid_argument naming the file and the offending key.

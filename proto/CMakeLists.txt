@@ -3,7 +3,9 @@
 # No LibTorch here.
 set(TODA_PROTO_FILES
   toda/v1/tensor.proto
-  toda/v1/data_plane.proto)
+  toda/v1/data_plane.proto
+  toda/v1/experiments.proto
+  toda/v1/workers.proto)
 
 add_library(toda_proto
   ${TODA_PROTO_FILES}

@@ -32,6 +32,7 @@ RpcHost::RpcHost(const RpcHostOptions& options, const std::vector<grpc::Service*
   target_ = host_of(options.address) + ":" + std::to_string(port_);
   if (auto* health = server_->GetHealthCheckService()) {
     health->SetServingStatus(true);
+    for (const auto& name : options.health_service_names) health->SetServingStatus(name, true);
   }
   spdlog::info("rpc: serving {} service(s) on {}", services.size(), target_);
 }

@@ -19,6 +19,10 @@ struct RpcHostOptions {
   std::string address = "127.0.0.1:0";
   // Largest message accepted or sent, in bytes.
   int max_message_bytes = 64 << 20;
+  // Fully qualified names of the hosted services ("toda.v1.Experiments"):
+  // grpc.health.v1 reports each SERVING by name as well as the server as a
+  // whole (service ""), and NOT_SERVING from shutdown() on.
+  std::vector<std::string> health_service_names;
 };
 
 class RpcHost {

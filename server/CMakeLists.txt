@@ -1,7 +1,21 @@
 # toda_server: the coordinator (experiments, stages, workers, artifacts).
-# gRPC, SQLite, prometheus-cpp; no LibTorch and no model code.
-add_library(toda_server rendezvous.cpp)
+# gRPC, SQLite, prometheus-cpp, yaml-cpp; no LibTorch and no model code.
+add_library(toda_server
+  artifact_registry.cpp
+  coordinator.cpp
+  coordinator_error.cpp
+  coordinator_metrics.cpp
+  coordinator_server.cpp
+  coordinator_store.cpp
+  experiment_config.cpp
+  experiment_state.cpp
+  experiments_service.cpp
+  metrics_endpoint.cpp
+  rendezvous.cpp
+  scheduler.cpp
+  sqlite_db.cpp
+  workers_service.cpp)
 target_include_directories(toda_server PUBLIC "${CMAKE_SOURCE_DIR}")
 target_link_libraries(toda_server
-  PUBLIC toda_proto
-  PRIVATE toda_warnings)
+  PUBLIC toda_proto prometheus-cpp::core SQLite::SQLite3
+  PRIVATE ${TODA_YAML_TARGET} spdlog::spdlog Threads::Threads toda_warnings)

@@ -58,6 +58,26 @@ foreach(_src IN LISTS _toda_model_tests)
   target_compile_definitions(${_name} PRIVATE TODA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   toda_use_torch_pch(${_name})
 endforeach()
+# Client tests (tests/client/): toda_client, no LibTorch. The pipeline's
+# determinism test runs the `toda` binary, so it waits for it.
+file(GLOB _toda_client_tests CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/client/*_test.cpp")
+foreach(_src IN LISTS _toda_client_tests)
+  get_filename_component(_name "${_src}" NAME_WE)
+  toda_test(${_name} SOURCES "${_src}" LIBS toda_client)
+  target_compile_definitions(${_name} PRIVATE TODA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+endforeach()
+if(TARGET pipeline_determinism_test)
+  add_dependencies(pipeline_determinism_test toda)
+endif()
+# Coordinator tests (tests/server/): real gRPC on loopback and real SQLite
+# files; toda_client for the control CLI (listed first: its commands call
+# into toda_server).
+file(GLOB _toda_server_tests CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/server/*_test.cpp")
+foreach(_src IN LISTS _toda_server_tests)
+  get_filename_component(_name "${_src}" NAME_WE)
+  toda_test(${_name} SOURCES "${_src}" LIBS toda_client toda_server ${TODA_YAML_TARGET})
+  target_compile_definitions(${_name} PRIVATE TODA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+endforeach()
 toda_test(rendezvous_test SOURCES rendezvous_test.cpp LIBS toda_server)
 toda_test(tensor_codec_test SOURCES tensor_codec_test.cpp LIBS toda_worker)
 toda_test(grpc_tensor_test SOURCES grpc_tensor_test.cpp LIBS toda_worker toda_test_proto)
@@ -81,3 +101,25 @@ add_test(NAME synth_datasets_check
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/scripts/synth_datasets_check.sh"
           "${CMAKE_BINARY_DIR}/bin/toda" "${CMAKE_SOURCE_DIR}" "${_toda_venv_python}")
 set_tests_properties(synth_datasets_check PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
+
+# A checkpoint written by model/checkpoint loads in Python with torch.load and
+# matches torch.optim.AdamW (skips, code 77, where torch is missing).
+add_test(NAME checkpoint_load_check
+  COMMAND "${_toda_venv_python}" "${CMAKE_CURRENT_SOURCE_DIR}/python/checkpoint_load_check.py"
+          "$<TARGET_FILE:checkpoint_test>")
+set_tests_properties(checkpoint_load_check PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+
+# A client that is not ours (Python grpcio + reflection + health, from PyPI)
+# lists the coordinator's services, sees health SERVING and submits an
+# experiment (skips, code 77, where PyPI cannot be reached).
+add_test(NAME coordinator_reflection_check
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/scripts/coordinator_reflection_check.sh"
+          "${CMAKE_BINARY_DIR}/bin/toda" "${CMAKE_SOURCE_DIR}" "${_toda_venv_python}"
+          "${CMAKE_BINARY_DIR}/python-grpc-venv")
+set_tests_properties(coordinator_reflection_check PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
+
+# `toda eval nuscenes` against the nuScenes devkit's own metric functions.
+add_test(NAME nuscenes_eval_devkit_check
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/scripts/nuscenes_eval_devkit_check.sh"
+          "${CMAKE_BINARY_DIR}/bin/toda" "${CMAKE_SOURCE_DIR}" "${_toda_venv_python}")
+set_tests_properties(nuscenes_eval_devkit_check PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)

@@ -40,6 +40,8 @@ void check_detection(const Detection& d, const std::string& sample_key, const st
   if (!d.box.translation.allFinite()) fail("translation", "not finite");
   if (!d.box.size.allFinite() || (d.box.size.array() < 0).any()) fail("size", "not finite and non-negative");
   if (!d.velocity.allFinite()) fail("velocity", "not finite");
+  if (d.ego_translation && !d.ego_translation->allFinite()) fail("ego_translation", "not finite");
+  if (d.num_pts && *d.num_pts < -1) fail("num_pts", "must be -1 (unknown) or a non-negative count");
   const double norm = d.box.rotation.coeffs().norm();
   if (!(std::abs(norm - 1.0) <= JsonFields::kUnitQuaternionTolerance))
     fail("rotation", "not a unit quaternion (norm " + std::to_string(norm) + ")");
@@ -56,6 +58,8 @@ Detection read_detection(const json& object, const std::string& sample_key, cons
   d.detection_name = f.string("detection_name");
   d.detection_score = f.number("detection_score");
   d.attribute_name = f.string("attribute_name");
+  if (f.has("ego_translation")) d.ego_translation = f.vector3("ego_translation");
+  if (f.has("num_pts")) d.num_pts = f.integer("num_pts");
   check_detection(d, sample_key, where);
   return d;
 }
@@ -92,15 +96,18 @@ std::string serialise_checked(const Results& results) {
       const Detection& d = boxes[i];
       check_detection(d, token, box_where("results", token, i));
       const Eigen::Quaterniond& q = d.box.rotation;
-      const ordered_json box = {
+      ordered_json box = {
           {"sample_token", d.sample_token},
           {"translation", numbers({d.box.translation.x(), d.box.translation.y(), d.box.translation.z()})},
           {"size", numbers({d.box.size.x(), d.box.size.y(), d.box.size.z()})},
           {"rotation", numbers({q.w(), q.x(), q.y(), q.z()})},
-          {"velocity", numbers({d.velocity.x(), d.velocity.y()})},
-          {"detection_name", d.detection_name},
-          {"detection_score", d.detection_score},
-          {"attribute_name", d.attribute_name}};
+          {"velocity", numbers({d.velocity.x(), d.velocity.y()})}};
+      if (d.ego_translation)
+        box["ego_translation"] = numbers({d.ego_translation->x(), d.ego_translation->y(), d.ego_translation->z()});
+      if (d.num_pts) box["num_pts"] = *d.num_pts;
+      box["detection_name"] = d.detection_name;
+      box["detection_score"] = d.detection_score;
+      box["attribute_name"] = d.attribute_name;
       out += (i == 0 ? "\n" : ",\n") + box.dump();
     }
     out += "]";
@@ -120,7 +127,7 @@ bool operator==(const Detection& a, const Detection& b) {
   return a.sample_token == b.sample_token && a.box.translation == b.box.translation && a.box.size == b.box.size &&
          a.box.rotation.coeffs() == b.box.rotation.coeffs() && a.velocity == b.velocity &&
          a.detection_name == b.detection_name && a.detection_score == b.detection_score &&
-         a.attribute_name == b.attribute_name;
+         a.attribute_name == b.attribute_name && a.ego_translation == b.ego_translation && a.num_pts == b.num_pts;
 }
 
 bool operator==(const Results& a, const Results& b) { return a.meta == b.meta && a.detections == b.detections; }

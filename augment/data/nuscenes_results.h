@@ -7,7 +7,11 @@
 //                "velocity" [2] (vx, vy), "detection_name",
 //                "detection_score", "attribute_name"}, ...], ...}}
 // with every box in the global frame, plus conversions between those boxes
-// and Box3Ds in a scan's unified frame.
+// and Box3Ds in a scan's unified frame. Two optional keys of the devkit's
+// DetectionBox serialisation are kept when present (and written only when
+// set): "ego_translation" [3] (translation minus the ego position, which
+// toda's evaluation needs without a dataroot) and "num_pts" (an integer,
+// -1 for unknown).
 //
 // Guarantees:
 //  - parse_results validates everything: a missing key, a wrong JSON type, a
@@ -26,6 +30,7 @@
 #include <Eigen/Geometry>
 
 #include <map>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -51,6 +56,8 @@ struct Detection {
   std::string detection_name;                             // one of detection_names()
   double detection_score = 0;
   std::string attribute_name;                             // "" or one of detection_attributes()
+  std::optional<Eigen::Vector3d> ego_translation;         // translation - ego position (global axes)
+  std::optional<int> num_pts;                             // points inside; -1 unknown
 };
 
 struct Results {

@@ -1,10 +1,10 @@
 #include "augment/data/synth/frame_synthesizer.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
 #include "augment/data/synth/random.h"
-#include "augment/data/synth/scene_builder.h"
 #include "augment/sample_seed.h"
 
 namespace toda::data::synth {
@@ -59,8 +59,18 @@ SynthDomain checked(SynthDomain d) {
 }
 }  // namespace
 
-FrameSynthesizer::FrameSynthesizer(SynthDomain domain)
-    : domain_(checked(std::move(domain))), raycaster_(domain_.sensor, domain_.materials) {}
+FrameSynthesizer::FrameSynthesizer(SynthDomain domain, std::vector<SensorModel> scene_sensors)
+    : domain_(checked(std::move(domain))), raycaster_(domain_.sensor, domain_.materials) {
+  sweep_duration_ = domain_.sensor.sweep_duration();
+  for (const SensorModel& s : scene_sensors) {
+    if (s.beams() < 1 || !(s.max_range > 0.0) || !(s.sweep_hz > 0.0))
+      throw std::invalid_argument("synthetic domain '" + domain_.name + "': scene sensor '" + s.name +
+                                  "' is not a validated sensor model");
+    sweep_duration_ = std::max(sweep_duration_, s.sweep_duration());
+  }
+  scene_sensors.push_back(domain_.sensor);
+  envelope_ = scan_envelope(scene_sensors);
+}
 
 Frame FrameSynthesizer::generate(const std::string& split, std::int64_t index, std::vector<std::int32_t>* point_box) {
   if (index < 0 || index > kMaxFrameIndex)
@@ -75,8 +85,8 @@ Frame FrameSynthesizer::generate(const std::string& split, std::int64_t index, s
   if (!have_scene_ || scene_split_ != code || scene_sequence_ != sequence) {
     auto rng = toda::augment::make_sample_rng(domain_.seed, code, static_cast<std::uint64_t>(sequence),
                                               SeedPurpose::kSynthetic);
-    const double duration = static_cast<double>(L - 1) * domain_.frame_interval_s + sensor.sweep_duration();
-    scene_ = build_scene(domain_.scene, domain_.materials, sensor, duration, rng);
+    const double duration = static_cast<double>(L - 1) * domain_.frame_interval_s + sweep_duration_;
+    scene_ = build_scene(domain_.scene, domain_.materials, envelope_, duration, rng);
     have_scene_ = true;
     scene_split_ = code;
     scene_sequence_ = sequence;

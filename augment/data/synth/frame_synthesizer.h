@@ -8,6 +8,20 @@
 // frame index % sequence_length is that scene at time k * frame_interval_s,
 // and the ray noise is keyed by (domain.seed, split, index).
 //
+// One scene, several sensors: a FrameSynthesizer built with `scene_sensors`
+// builds every scene for the envelope of its own sensor and those (the
+// largest range noise, steepest beam and farthest range, and the longest
+// sweep; scene_builder.h). The scene then depends on the domain's seed,
+// scene config and materials and on that SET of sensors only, not on which
+// of them this synthesizer scans with or on any mount: two synthesizers
+// whose domains differ only in `sensor` (and format or frame convention),
+// given the same set, scan the very same scenes, with exact point counts
+// for each. Without scene_sensors the scene is built for the domain's
+// sensor alone (what `toda synth` writes). The config's layout checks
+// (synth_config.h) were made with the domain's sensor: a scene sensor with
+// more range noise widens the gaps, and a street too narrow for them then
+// holds fewer objects.
+//
 // Output frame (unified frame: x forward, y left, z up):
 //   - points in the vehicle frame (Waymo) or the sensor frame (KITTI,
 //     nuScenes), with ground_shift_z(format) added to z, firing order;
@@ -29,6 +43,7 @@
 #include "augment/data/frame.h"
 #include "augment/data/synth/raycaster.h"
 #include "augment/data/synth/scene.h"
+#include "augment/data/synth/scene_builder.h"
 #include "augment/data/synth/synth_config.h"
 
 namespace toda::data::synth {
@@ -45,7 +60,7 @@ class FrameSynthesizer {
 
   // Throws std::invalid_argument for a domain no config could have produced
   // (sequence_length < 1, an empty sensor, ...).
-  explicit FrameSynthesizer(SynthDomain domain);
+  explicit FrameSynthesizer(SynthDomain domain, std::vector<SensorModel> scene_sensors = {});
 
   const SynthDomain& domain() const { return domain_; }
 
@@ -60,6 +75,8 @@ class FrameSynthesizer {
 
  private:
   SynthDomain domain_;
+  ScanEnvelope envelope_;
+  double sweep_duration_ = 0;  // the longest sweep among the scene's sensors
   Raycaster raycaster_;
   bool have_scene_ = false;
   std::uint64_t scene_split_ = 0;

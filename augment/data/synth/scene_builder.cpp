@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 namespace toda::data::synth {
 
@@ -20,12 +21,6 @@ double sample_size(SampleRng& rng, const SizeDistribution& d) {
   return std::clamp(d.mean, d.min, d.max);
 }
 
-double max_sin_inclination(const SensorModel& s) {
-  double m = 0;
-  for (const double a : s.inclinations) m = std::max(m, std::abs(std::sin(a)));
-  return m;
-}
-
 // A lateral band of the street (scene-frame y), lo < hi.
 struct Strip {
   double lo, hi;
@@ -34,13 +29,13 @@ struct Strip {
 
 class Builder {
  public:
-  Builder(const SceneConfig& cfg, const MaterialTable& materials, const SensorModel& sensor, double duration,
+  Builder(const SceneConfig& cfg, const MaterialTable& materials, const ScanEnvelope& envelope, double duration,
           SampleRng& rng)
-      : cfg_(cfg), mat_(materials), sensor_(sensor), duration_(duration), rng_(rng) {
-    sigma_ = sensor.range_noise_sigma;
-    margin_ = label_margin(sensor);
-    clearance_ = label_clearance(sensor);
-    gap_ = object_gap(cfg, sensor);
+      : cfg_(cfg), mat_(materials), envelope_(envelope), duration_(duration), rng_(rng) {
+    sigma_ = envelope.range_noise_sigma;
+    margin_ = label_margin(envelope);
+    clearance_ = label_clearance(envelope);
+    gap_ = object_gap(cfg, envelope);
     max_label_height_ = std::max({cfg.car.height.max, cfg.pedestrian.height.max, cfg.cyclist.height.max});
   }
 
@@ -66,7 +61,7 @@ class Builder {
     const double ego_yaw = uniform(rng_, -c.ego_yaw_deg, c.ego_yaw_deg) * M_PI / 180.0;
 
     const double v_max = std::max({ego_speed, c.car.speed.second, c.cyclist.speed.second, c.pedestrian.speed.second});
-    const double reach = sensor_.max_range + 15.0 + v_max * duration_;
+    const double reach = envelope_.max_range + 15.0 + v_max * duration_;
     x_lo_ = -reach;
     x_hi_ = reach + ego_speed * duration_;
 
@@ -351,7 +346,7 @@ class Builder {
 
   const SceneConfig& cfg_;
   const MaterialTable& mat_;
-  const SensorModel& sensor_;
+  const ScanEnvelope envelope_;
   double duration_;
   SampleRng& rng_;
   double sigma_ = 0, margin_ = 0, clearance_ = 0, gap_ = 0, max_label_height_ = 0;
@@ -361,19 +356,52 @@ class Builder {
 
 }  // namespace
 
-double label_margin(const SensorModel& sensor) { return 0.01 + 2.0 * sensor.range_noise_sigma; }
-
-double label_clearance(const SensorModel& sensor) {
-  return 0.01 + 3.0 * sensor.range_noise_sigma * max_sin_inclination(sensor);
+ScanEnvelope scan_envelope(const SensorModel& sensor) {
+  ScanEnvelope e;
+  e.range_noise_sigma = sensor.range_noise_sigma;
+  for (const double a : sensor.inclinations) e.max_sin_inclination = std::max(e.max_sin_inclination, std::abs(std::sin(a)));
+  e.max_range = sensor.max_range;
+  return e;
 }
 
+ScanEnvelope scan_envelope(const std::vector<SensorModel>& sensors) {
+  if (sensors.empty()) throw std::invalid_argument("scan_envelope: no sensors given");
+  ScanEnvelope e = scan_envelope(sensors.front());
+  for (const SensorModel& s : sensors) {
+    const ScanEnvelope one = scan_envelope(s);
+    e.range_noise_sigma = std::max(e.range_noise_sigma, one.range_noise_sigma);
+    e.max_sin_inclination = std::max(e.max_sin_inclination, one.max_sin_inclination);
+    e.max_range = std::max(e.max_range, one.max_range);
+  }
+  return e;
+}
+
+double label_margin(const ScanEnvelope& envelope) { return 0.01 + 2.0 * envelope.range_noise_sigma; }
+
+double label_clearance(const ScanEnvelope& envelope) {
+  return 0.01 + 3.0 * envelope.range_noise_sigma * envelope.max_sin_inclination;
+}
+
+double object_gap(const SceneConfig& config, const ScanEnvelope& envelope) {
+  return config.min_gap + 3.0 * envelope.range_noise_sigma;
+}
+
+double label_margin(const SensorModel& sensor) { return label_margin(scan_envelope(sensor)); }
+
+double label_clearance(const SensorModel& sensor) { return label_clearance(scan_envelope(sensor)); }
+
 double object_gap(const SceneConfig& config, const SensorModel& sensor) {
-  return config.min_gap + 3.0 * sensor.range_noise_sigma;
+  return object_gap(config, scan_envelope(sensor));
+}
+
+Scene build_scene(const SceneConfig& config, const MaterialTable& materials, const ScanEnvelope& envelope,
+                  double duration_s, SampleRng& rng) {
+  return Builder(config, materials, envelope, duration_s, rng).build();
 }
 
 Scene build_scene(const SceneConfig& config, const MaterialTable& materials, const SensorModel& sensor,
                   double duration_s, SampleRng& rng) {
-  return Builder(config, materials, sensor, duration_s, rng).build();
+  return build_scene(config, materials, scan_envelope(sensor), duration_s, rng);
 }
 
 }  // namespace toda::data::synth

@@ -1,0 +1,514 @@
+#include "client/control_commands.h"
+
+#include <google/protobuf/util/json_util.h>
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+#include "client/coordinator_client.h"
+#include "server/coordinator_server.h"
+#include "server/experiment_state.h"
+
+namespace toda::client {
+
+namespace {
+
+// Flags every control command shares.
+struct ControlOptions {
+  std::string coordinator = default_coordinator_address();
+  bool json = false;
+  double connect_timeout_s = 3.0;
+};
+
+void add_common(CLI::App* cmd, ControlOptions& o) {
+  cmd->add_option("--coordinator", o.coordinator, "Coordinator address host:port (env TODA_COORDINATOR)")
+      ->capture_default_str();
+  cmd->add_flag("--json", o.json, "Print JSON (proto3 JSON mapping) instead of text");
+  cmd->add_option("--connect-timeout", o.connect_timeout_s, "Seconds to wait for the coordinator")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+}
+
+std::unique_ptr<CoordinatorClient> connect(const ControlOptions& o) {
+  CoordinatorClientOptions options;
+  options.target = o.coordinator;
+  options.connect_timeout = std::chrono::milliseconds(static_cast<std::int64_t>(o.connect_timeout_s * 1000));
+  return std::make_unique<CoordinatorClient>(options);
+}
+
+// Runs a command body with the exit-code conventions of control_commands.h.
+template <typename Body>
+int guarded(const char* command, Body&& body) {
+  try {
+    return body();
+  } catch (const CoordinatorUnreachable& e) {
+    std::cerr << "toda " << command << ": " << e.what()
+              << "; start one with `toda coordinator` or point --coordinator / TODA_COORDINATOR at it\n";
+    return 2;
+  } catch (const CoordinatorCallError& e) {
+    std::cerr << "toda " << command << ": " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "toda " << command << ": " << e.what() << "\n";
+    return 1;
+  }
+}
+
+std::string to_json(const google::protobuf::Message& m, bool pretty = true) {
+  google::protobuf::util::JsonPrintOptions options;
+  options.add_whitespace = pretty;
+  options.always_print_primitive_fields = true;
+  options.preserve_proto_field_names = true;
+  std::string out;
+  const auto status = google::protobuf::util::MessageToJsonString(m, &out, options);
+  if (!status.ok()) throw std::runtime_error("JSON: " + status.ToString());
+  while (!out.empty() && out.back() == '\n') out.pop_back();
+  return out;
+}
+
+std::int64_t now_ms() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+std::string duration_text(double seconds) {
+  if (!std::isfinite(seconds) || seconds < 0) return "?";
+  const auto s = static_cast<std::int64_t>(std::llround(seconds));
+  char buf[32];
+  if (s >= 3600) {
+    std::snprintf(buf, sizeof(buf), "%lldh%02lldm", static_cast<long long>(s / 3600),
+                  static_cast<long long>((s % 3600) / 60));
+  } else if (s >= 60) {
+    std::snprintf(buf, sizeof(buf), "%lldm%02llds", static_cast<long long>(s / 60), static_cast<long long>(s % 60));
+  } else {
+    std::snprintf(buf, sizeof(buf), "%llds", static_cast<long long>(s));
+  }
+  return buf;
+}
+
+std::string age_text(std::int64_t unix_ms) {
+  if (unix_ms <= 0) return "-";
+  return duration_text(static_cast<double>(now_ms() - unix_ms) / 1000.0) + " ago";
+}
+
+std::string fixed(double v, int digits) {
+  std::ostringstream out;
+  out << std::fixed << std::setprecision(digits) << v;
+  return out.str();
+}
+
+const char* attempt_text(v1::AttemptStatus s) {
+  switch (s) {
+    case v1::ATTEMPT_STATUS_PENDING: return "pending";
+    case v1::ATTEMPT_STATUS_RUNNING: return "running";
+    case v1::ATTEMPT_STATUS_SUCCEEDED: return "succeeded";
+    case v1::ATTEMPT_STATUS_FAILED: return "failed";
+    case v1::ATTEMPT_STATUS_CANCELLED: return "cancelled";
+    default: return "-";
+  }
+}
+
+const char* role_text(v1::WorkerRole r) {
+  return r == v1::WORKER_ROLE_TRAINER ? "trainer" : r == v1::WORKER_ROLE_AUGMENTER ? "augmenter" : "?";
+}
+
+const char* worker_state_text(v1::WorkerState s) {
+  switch (s) {
+    case v1::WORKER_STATE_IDLE: return "idle";
+    case v1::WORKER_STATE_BUSY: return "busy";
+    case v1::WORKER_STATE_LOST: return "lost";
+    default: return "?";
+  }
+}
+
+// "step 120/1000 [####......] 12%" or "step 120" when the total is unknown.
+std::string step_text(const v1::StageProgress& p, bool bar) {
+  std::string out = "step " + std::to_string(p.step());
+  if (p.total_steps() > 0) {
+    const double f = std::min(1.0, static_cast<double>(p.step()) / static_cast<double>(p.total_steps()));
+    out += "/" + std::to_string(p.total_steps());
+    if (bar) {
+      const int filled = static_cast<int>(std::lround(f * 20));
+      out += " [" + std::string(static_cast<std::size_t>(filled), '#') +
+             std::string(static_cast<std::size_t>(20 - filled), '.') + "]";
+    }
+    out += " " + std::to_string(static_cast<int>(std::floor(f * 100))) + "%";
+  }
+  return out;
+}
+
+std::string progress_line(const v1::StageProgress& p, bool bar) {
+  std::string out = std::string(server::stage_name(p.stage())) + " g" + std::to_string(p.generation());
+  if (p.total_epochs() > 0) {
+    out += "  epoch " + std::to_string(p.epoch() + 1) + "/" + std::to_string(p.total_epochs());
+  }
+  out += "  " + step_text(p, bar);
+  out += "  loss " + fixed(p.loss(), 4);
+  out += "  " + fixed(p.samples_per_second(), 1) + " samples/s";
+  out += "  ETA " + (p.eta_seconds() >= 0 ? duration_text(p.eta_seconds()) : std::string("?"));
+  return out;
+}
+
+void print_table(const std::vector<std::vector<std::string>>& rows) {
+  std::vector<std::size_t> widths;
+  for (const auto& row : rows) {
+    widths.resize(std::max(widths.size(), row.size()), 0);
+    for (std::size_t i = 0; i < row.size(); ++i) widths[i] = std::max(widths[i], row[i].size());
+  }
+  for (const auto& row : rows) {
+    std::string line;
+    for (std::size_t i = 0; i < row.size(); ++i) {
+      line += row[i];
+      if (i + 1 < row.size()) line += std::string(widths[i] - row[i].size() + 2, ' ');
+    }
+    std::cout << line << "\n";
+  }
+}
+
+std::string plan_text(const v1::Experiment& e) {
+  std::string out;
+  for (const auto& p : e.plan()) {
+    if (!out.empty()) out += " -> ";
+    out += std::string(server::stage_name(p.stage())) + "(" + std::to_string(p.trainers()) + "T/" +
+           std::to_string(p.augmenters()) + "A" + (p.gpus_per_trainer() ? "/" + std::to_string(p.gpus_per_trainer()) + "GPU" : "") +
+           ")";
+  }
+  return out;
+}
+
+// ------------------------------------------------------------ commands
+
+struct SubmitOptions {
+  ControlOptions common;
+  std::string config_path;
+  std::vector<std::string> overrides;
+  std::string name;
+  std::string idempotency_key;
+  bool watch = false;
+};
+
+int run_watch(CoordinatorClient& client, const std::string& id, bool json);
+
+int run_submit(const SubmitOptions& o) {
+  std::ifstream in(o.config_path, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot read config '" + o.config_path + "'");
+  std::stringstream text;
+  text << in.rdbuf();
+  v1::SubmitExperimentRequest request;
+  request.set_config_yaml(text.str());
+  for (const auto& s : o.overrides) request.add_overrides(s);
+  request.set_name(o.name);
+  request.set_idempotency_key(o.idempotency_key);
+  auto client = connect(o.common);
+  const auto response = client->submit(request);
+  const auto& e = response.experiment();
+  if (o.common.json) {
+    std::cout << to_json(response) << "\n";
+  } else {
+    std::cout << e.id() << "  " << e.name() << "  " << server::state_name(e.state())
+              << (response.created() ? "" : "  (already submitted with this idempotency key)") << "\n";
+  }
+  if (o.watch) return run_watch(*client, e.id(), o.common.json);
+  return 0;
+}
+
+struct ListOptions {
+  ControlOptions common;
+  std::vector<std::string> states;
+  int limit = 50;
+};
+
+int run_list(const ListOptions& o) {
+  v1::ListExperimentsRequest request;
+  for (const auto& s : o.states) {
+    const auto state = server::parse_state(s);
+    if (!state) throw std::invalid_argument("--state '" + s + "' is not a state (QUEUED, TARGETMIX, ..., CANCELLED)");
+    request.add_states(*state);
+  }
+  request.set_page_size(std::min(o.limit, 500));
+  auto client = connect(o.common);
+  std::vector<v1::Experiment> experiments;
+  while (static_cast<int>(experiments.size()) < o.limit) {
+    const auto page = client->list(request);
+    for (const auto& e : page.experiments()) {
+      if (static_cast<int>(experiments.size()) < o.limit) experiments.push_back(e);
+    }
+    if (page.next_page_token().empty()) break;
+    request.set_page_token(page.next_page_token());
+  }
+  if (o.common.json) {
+    v1::ListExperimentsResponse all;
+    for (const auto& e : experiments) *all.add_experiments() = e;
+    std::cout << to_json(all) << "\n";
+    return 0;
+  }
+  std::vector<std::vector<std::string>> rows = {{"ID", "NAME", "STATE", "STAGE", "ATTEMPT", "PROGRESS", "UPDATED"}};
+  for (const auto& e : experiments) {
+    const bool done = server::is_final(e.state());
+    rows.push_back({e.id(), e.name(), server::state_name(e.state()), server::stage_name(e.current_stage()),
+                    "g" + std::to_string(e.generation()) + " " + attempt_text(e.attempt_status()),
+                    e.has_progress() && !done ? step_text(e.progress(), false) : "-", age_text(e.updated_unix_ms())});
+  }
+  print_table(rows);
+  return 0;
+}
+
+struct IdOptions {
+  ControlOptions common;
+  std::string id;
+  std::string reason;
+};
+
+int run_status(const IdOptions& o) {
+  auto client = connect(o.common);
+  const auto e = client->get(o.id);
+  if (o.common.json) {
+    std::cout << to_json(e) << "\n";
+    return 0;
+  }
+  std::cout << e.id() << "  " << e.name() << "\n";
+  std::cout << "  state      " << server::state_name(e.state()) << "  (stage " << server::stage_name(e.current_stage())
+            << ", attempt g" << e.generation() << " " << attempt_text(e.attempt_status()) << ")\n";
+  std::cout << "  plan       " << plan_text(e) << "\n";
+  if (e.has_progress()) std::cout << "  progress   " << progress_line(e.progress(), true) << "\n";
+  if (!e.error().empty()) std::cout << "  error      " << e.error() << "\n";
+  if (e.overrides_size() > 0) {
+    std::string all;
+    for (const auto& s : e.overrides()) all += (all.empty() ? "" : ", ") + s;
+    std::cout << "  overrides  " << all << "\n";
+  }
+  std::cout << "  created    " << age_text(e.created_unix_ms()) << ", updated " << age_text(e.updated_unix_ms())
+            << "\n";
+  return 0;
+}
+
+int run_watch(CoordinatorClient& client, const std::string& id, bool json) {
+  const bool tty = !json && ::isatty(STDOUT_FILENO);
+  v1::ExperimentState last = v1::EXPERIMENT_STATE_UNSPECIFIED;
+  bool line_open = false;
+  auto end_line = [&] {
+    if (line_open) std::cout << "\n";
+    line_open = false;
+  };
+  client.watch(id, [&](const v1::ExperimentEvent& ev) {
+    if (json) {
+      std::cout << to_json(ev, false) << std::endl;
+    } else if (ev.has_snapshot()) {
+      const auto& e = ev.snapshot();
+      std::cout << e.id() << "  " << e.name() << "  " << server::state_name(e.state()) << "  (stage "
+                << server::stage_name(e.current_stage()) << ", g" << e.generation() << " "
+                << attempt_text(e.attempt_status()) << ")" << std::endl;
+      if (e.has_progress() && !server::is_final(e.state())) {
+        std::cout << progress_line(e.progress(), true) << std::endl;
+      }
+    } else if (ev.has_state_change()) {
+      end_line();
+      std::cout << "-> " << server::state_name(ev.state_change().to_state()) << "  (" << ev.state_change().reason()
+                << ")" << std::endl;
+    } else if (ev.has_attempt()) {
+      const auto& a = ev.attempt();
+      if (a.status() == v1::ATTEMPT_STATUS_FAILED) {
+        end_line();
+        std::cout << "   " << server::stage_name(a.stage()) << " g" << a.generation() << " failed: " << a.reason()
+                  << std::endl;
+      } else if (a.status() == v1::ATTEMPT_STATUS_RUNNING) {
+        end_line();
+        std::cout << "   " << server::stage_name(a.stage()) << " g" << a.generation() << " running on "
+                  << a.workers_size() << " worker(s)" << std::endl;
+      }
+    } else if (ev.has_progress()) {
+      if (tty) {
+        std::cout << "\r" << progress_line(ev.progress(), true) << "\033[K" << std::flush;
+        line_open = true;
+      } else {
+        std::cout << progress_line(ev.progress(), false) << std::endl;
+      }
+    }
+    if (ev.has_snapshot()) last = ev.snapshot().state();
+    if (ev.has_state_change()) last = ev.state_change().to_state();
+  });
+  end_line();
+  return last == v1::EXPERIMENT_STATE_SUCCEEDED ? 0 : 1;
+}
+
+int run_cancel(const IdOptions& o) {
+  auto client = connect(o.common);
+  const auto e = client->cancel(o.id, o.reason);
+  if (o.common.json) {
+    std::cout << to_json(e) << "\n";
+  } else {
+    std::cout << e.id() << "  " << server::state_name(e.state()) << "\n";
+  }
+  return 0;
+}
+
+int run_results(const IdOptions& o) {
+  auto client = connect(o.common);
+  const auto r = client->results(o.id);
+  if (o.common.json) {
+    std::cout << to_json(r) << "\n";
+    return 0;
+  }
+  std::cout << r.id() << "  " << server::state_name(r.state()) << "\n";
+  if (r.rows_size() == 0) {
+    std::cout << "no results yet\n";
+    return 0;
+  }
+  // Like the paper's tables: AP and NDS in percent, closed gap in percent.
+  std::vector<std::vector<std::string>> rows = {{"RUN", "SPLIT", "CLASS", "AP", "NDS", "CLOSED GAP"}};
+  for (const auto& row : r.rows()) {
+    rows.push_back({row.run(), row.split().empty() ? "-" : row.split(),
+                    row.object_class().empty() ? "-" : row.object_class(), fixed(100 * row.ap(), 1),
+                    row.has_nds() ? fixed(100 * row.nds(), 1) : "-",
+                    row.has_closed_gap() ? fixed(100 * row.closed_gap(), 1) + "%" : "-"});
+  }
+  print_table(rows);
+  return 0;
+}
+
+struct WorkersOptions {
+  ControlOptions common;
+  bool all = false;
+};
+
+int run_workers(const WorkersOptions& o) {
+  auto client = connect(o.common);
+  const auto r = client->workers(o.all);
+  if (o.common.json) {
+    std::cout << to_json(r) << "\n";
+    return 0;
+  }
+  std::vector<std::vector<std::string>> rows = {
+      {"ID", "ROLE", "HOST", "STATE", "GEN", "GPUS", "CPUS", "ASSIGNMENT", "HEARTBEAT"}};
+  for (const auto& w : r.workers()) {
+    rows.push_back({w.worker_id(), role_text(w.role()), w.host(), worker_state_text(w.state()),
+                    std::to_string(w.generation()), std::to_string(w.resources().gpus()),
+                    std::to_string(w.resources().cpus()), w.assignment_id().empty() ? "-" : w.assignment_id(),
+                    age_text(w.last_heartbeat_unix_ms())});
+  }
+  print_table(rows);
+  return 0;
+}
+
+struct CoordinatorCommandOptions {
+  std::string listen = "127.0.0.1:50051";
+  std::string db = "toda-coordinator.db";
+  std::string artifacts = "toda-artifacts";
+  int metrics_port = 9464;
+  std::int64_t heartbeat_ms = 2000;
+  int missed_heartbeats = 3;
+  bool no_backfill = false;
+};
+
+int run_coordinator(const CoordinatorCommandOptions& o) {
+  server::CoordinatorServerOptions options;
+  options.listen = o.listen;
+  options.coordinator.db_path = o.db;
+  options.coordinator.artifact_root = o.artifacts;
+  options.coordinator.heartbeat_interval = std::chrono::milliseconds(o.heartbeat_ms);
+  options.coordinator.missed_heartbeats = o.missed_heartbeats;
+  options.coordinator.scheduler.backfill = !o.no_backfill;
+  options.metrics_port = o.metrics_port;
+  return server::run_coordinator_until_signalled(options);
+}
+
+}  // namespace
+
+void add_control_commands(CLI::App& app, int& exit_code) {
+  {
+    auto o = std::make_shared<CoordinatorCommandOptions>();
+    auto* cmd = app.add_subcommand("coordinator", "Run the coordinator (until Ctrl-C / SIGTERM)");
+    cmd->add_option("--listen", o->listen, "gRPC address host:port (port 0 picks one)")->capture_default_str();
+    cmd->add_option("--db", o->db, "SQLite database file (created if missing)")->capture_default_str();
+    cmd->add_option("--artifacts", o->artifacts, "Artifact root: a local or shared-filesystem directory")
+        ->capture_default_str();
+    cmd->add_option("--metrics-port", o->metrics_port, "Prometheus /metrics port (-1: off, 0: pick one)")
+        ->check(CLI::Range(-1, 65535))
+        ->capture_default_str();
+    cmd->add_option("--heartbeat-ms", o->heartbeat_ms, "Worker heartbeat interval")
+        ->check(CLI::Range(std::int64_t{5}, std::int64_t{600000}))
+        ->capture_default_str();
+    cmd->add_option("--missed-heartbeats", o->missed_heartbeats, "Missed intervals before a worker is LOST")
+        ->check(CLI::Range(1, 1000))
+        ->capture_default_str();
+    cmd->add_flag("--no-backfill", o->no_backfill, "Strict first-come-first-served scheduling");
+    cmd->callback([o, &exit_code] {
+      try {
+        exit_code = run_coordinator(*o);
+      } catch (const std::exception& e) {
+        std::cerr << "toda coordinator: " << e.what() << "\n";
+        exit_code = 1;
+      }
+    });
+  }
+  {
+    auto o = std::make_shared<SubmitOptions>();
+    auto* cmd = app.add_subcommand("submit", "Submit an experiment config to the coordinator");
+    cmd->add_option("config", o->config_path, "Experiment YAML (configs/experiments/*.yaml)")->required();
+    cmd->add_option("--set", o->overrides, "Override a config key: dotted.key=value (repeatable)");
+    cmd->add_option("--name", o->name, "Display name (default: the config's name:, else the id)");
+    cmd->add_option("--idempotency-key", o->idempotency_key, "Makes retrying this submission safe");
+    cmd->add_flag("--watch", o->watch, "Watch the experiment after submitting it");
+    add_common(cmd, o->common);
+    cmd->callback([o, &exit_code] { exit_code = guarded("submit", [&] { return run_submit(*o); }); });
+  }
+  {
+    auto o = std::make_shared<ListOptions>();
+    auto* cmd = app.add_subcommand("list", "List experiments, newest first");
+    cmd->add_option("--state", o->states, "Only these states (repeatable): QUEUED, TARGETMIX, ..., CANCELLED");
+    cmd->add_option("--limit", o->limit, "At most this many")->check(CLI::Range(1, 100000))->capture_default_str();
+    add_common(cmd, o->common);
+    cmd->callback([o, &exit_code] { exit_code = guarded("list", [&] { return run_list(*o); }); });
+  }
+  {
+    auto o = std::make_shared<IdOptions>();
+    auto* cmd = app.add_subcommand("status", "Show one experiment");
+    cmd->add_option("id", o->id, "Experiment id")->required();
+    add_common(cmd, o->common);
+    cmd->callback([o, &exit_code] { exit_code = guarded("status", [&] { return run_status(*o); }); });
+  }
+  {
+    auto o = std::make_shared<IdOptions>();
+    auto* cmd = app.add_subcommand("watch", "Follow an experiment live until it ends (exit 0 when it SUCCEEDED)");
+    cmd->add_option("id", o->id, "Experiment id")->required();
+    add_common(cmd, o->common);
+    cmd->callback([o, &exit_code] {
+      exit_code = guarded("watch", [&] {
+        auto client = connect(o->common);
+        return run_watch(*client, o->id, o->common.json);
+      });
+    });
+  }
+  {
+    auto o = std::make_shared<IdOptions>();
+    auto* cmd = app.add_subcommand("cancel", "Cancel a queued or running experiment");
+    cmd->add_option("id", o->id, "Experiment id")->required();
+    cmd->add_option("--reason", o->reason, "Kept as the experiment's error");
+    add_common(cmd, o->common);
+    cmd->callback([o, &exit_code] { exit_code = guarded("cancel", [&] { return run_cancel(*o); }); });
+  }
+  {
+    auto o = std::make_shared<IdOptions>();
+    auto* cmd = app.add_subcommand("results", "Print an experiment's results table (AP, NDS, closed gap)");
+    cmd->add_option("id", o->id, "Experiment id")->required();
+    add_common(cmd, o->common);
+    cmd->callback([o, &exit_code] { exit_code = guarded("results", [&] { return run_results(*o); }); });
+  }
+  {
+    auto o = std::make_shared<WorkersOptions>();
+    auto* cmd = app.add_subcommand("workers", "List the registered workers");
+    cmd->add_flag("--all", o->all, "Include LOST workers");
+    add_common(cmd, o->common);
+    cmd->callback([o, &exit_code] { exit_code = guarded("workers", [&] { return run_workers(*o); }); });
+  }
+}
+
+}  // namespace toda::client

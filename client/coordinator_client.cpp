@@ -1,0 +1,129 @@
+#include "client/coordinator_client.h"
+
+#include <cstdlib>
+
+#include "proto/rpc_host.h"
+
+namespace toda::client {
+
+CoordinatorCallError::CoordinatorCallError(grpc::StatusCode code, const std::string& message)
+    : std::runtime_error(std::string(grpc_code_name(code)) + ": " + message), code_(code) {}
+
+const char* grpc_code_name(grpc::StatusCode code) {
+  switch (code) {
+    case grpc::StatusCode::OK: return "OK";
+    case grpc::StatusCode::CANCELLED: return "CANCELLED";
+    case grpc::StatusCode::INVALID_ARGUMENT: return "INVALID_ARGUMENT";
+    case grpc::StatusCode::DEADLINE_EXCEEDED: return "DEADLINE_EXCEEDED";
+    case grpc::StatusCode::NOT_FOUND: return "NOT_FOUND";
+    case grpc::StatusCode::ALREADY_EXISTS: return "ALREADY_EXISTS";
+    case grpc::StatusCode::PERMISSION_DENIED: return "PERMISSION_DENIED";
+    case grpc::StatusCode::RESOURCE_EXHAUSTED: return "RESOURCE_EXHAUSTED";
+    case grpc::StatusCode::FAILED_PRECONDITION: return "FAILED_PRECONDITION";
+    case grpc::StatusCode::ABORTED: return "ABORTED";
+    case grpc::StatusCode::OUT_OF_RANGE: return "OUT_OF_RANGE";
+    case grpc::StatusCode::UNIMPLEMENTED: return "UNIMPLEMENTED";
+    case grpc::StatusCode::INTERNAL: return "INTERNAL";
+    case grpc::StatusCode::UNAVAILABLE: return "UNAVAILABLE";
+    case grpc::StatusCode::DATA_LOSS: return "DATA_LOSS";
+    case grpc::StatusCode::UNAUTHENTICATED: return "UNAUTHENTICATED";
+    default: return "UNKNOWN";
+  }
+}
+
+std::string default_coordinator_address() {
+  const char* env = std::getenv("TODA_COORDINATOR");
+  return env && *env ? std::string(env) : std::string("127.0.0.1:50051");
+}
+
+CoordinatorClient::CoordinatorClient(const CoordinatorClientOptions& options) : options_(options) {
+  if (options_.target.empty()) throw std::invalid_argument("the coordinator address is empty");
+  channel_ = rpc::make_channel(options_.target);
+  // Fail fast on a refused connection, and after the timeout on silence.
+  const auto deadline = std::chrono::system_clock::now() + options_.connect_timeout;
+  auto state = channel_->GetState(true);
+  while (state != GRPC_CHANNEL_READY) {
+    if (state == GRPC_CHANNEL_TRANSIENT_FAILURE || state == GRPC_CHANNEL_SHUTDOWN) {
+      throw CoordinatorUnreachable("cannot reach the coordinator at " + options_.target + " (connection failed)");
+    }
+    if (!channel_->WaitForStateChange(state, deadline)) {
+      throw CoordinatorUnreachable("cannot reach the coordinator at " + options_.target + " (no answer within " +
+                                   std::to_string(options_.connect_timeout.count()) + " ms)");
+    }
+    state = channel_->GetState(true);
+  }
+  experiments_ = v1::Experiments::NewStub(channel_);
+  workers_ = v1::Workers::NewStub(channel_);
+}
+
+void CoordinatorClient::check(const grpc::Status& status) const {
+  if (status.ok()) return;
+  if (status.error_code() == grpc::StatusCode::UNAVAILABLE) {
+    throw CoordinatorUnreachable("lost the coordinator at " + options_.target + ": " + status.error_message());
+  }
+  throw CoordinatorCallError(status.error_code(), status.error_message());
+}
+
+std::unique_ptr<grpc::ClientContext> CoordinatorClient::context() const {
+  auto context = std::make_unique<grpc::ClientContext>();
+  context->set_deadline(std::chrono::system_clock::now() + options_.call_timeout);
+  return context;
+}
+
+v1::SubmitExperimentResponse CoordinatorClient::submit(const v1::SubmitExperimentRequest& request) {
+  v1::SubmitExperimentResponse response;
+  check(experiments_->SubmitExperiment(context().get(), request, &response));
+  return response;
+}
+
+v1::Experiment CoordinatorClient::get(const std::string& id) {
+  v1::GetExperimentRequest request;
+  request.set_id(id);
+  v1::Experiment response;
+  check(experiments_->GetExperiment(context().get(), request, &response));
+  return response;
+}
+
+v1::ListExperimentsResponse CoordinatorClient::list(const v1::ListExperimentsRequest& request) {
+  v1::ListExperimentsResponse response;
+  check(experiments_->ListExperiments(context().get(), request, &response));
+  return response;
+}
+
+v1::Experiment CoordinatorClient::cancel(const std::string& id, const std::string& reason) {
+  v1::CancelExperimentRequest request;
+  request.set_id(id);
+  request.set_reason(reason);
+  v1::Experiment response;
+  check(experiments_->CancelExperiment(context().get(), request, &response));
+  return response;
+}
+
+v1::GetResultsResponse CoordinatorClient::results(const std::string& id) {
+  v1::GetResultsRequest request;
+  request.set_id(id);
+  v1::GetResultsResponse response;
+  check(experiments_->GetResults(context().get(), request, &response));
+  return response;
+}
+
+v1::ListWorkersResponse CoordinatorClient::workers(bool include_lost) {
+  v1::ListWorkersRequest request;
+  request.set_include_lost(include_lost);
+  v1::ListWorkersResponse response;
+  check(workers_->ListWorkers(context().get(), request, &response));
+  return response;
+}
+
+void CoordinatorClient::watch(const std::string& id,
+                              const std::function<void(const v1::ExperimentEvent&)>& on_event) {
+  v1::WatchExperimentRequest request;
+  request.set_id(id);
+  grpc::ClientContext context;
+  auto reader = experiments_->WatchExperiment(&context, request);
+  v1::ExperimentEvent event;
+  while (reader->Read(&event)) on_event(event);
+  check(reader->Finish());
+}
+
+}  // namespace toda::client

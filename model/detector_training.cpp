@@ -1,0 +1,164 @@
+#include "model/detector_training.h"
+
+#include <ATen/autocast_mode.h>
+#include <c10/core/GradMode.h>
+
+#include <memory>
+#include <stdexcept>
+#include <utility>
+#include <vector>
+
+#include "model/center_targets.h"
+
+namespace toda::model {
+
+namespace {
+
+// bf16 autocast for CUDA inside its scope, when asked for and on CUDA.
+class Bf16Autocast {
+ public:
+  Bf16Autocast(bool enable, const c10::Device& device) : active_(enable && device.is_cuda()) {
+    if (!active_) return;
+    was_enabled_ = at::autocast::is_autocast_enabled(at::kCUDA);
+    was_dtype_ = at::autocast::get_autocast_dtype(at::kCUDA);
+    at::autocast::set_autocast_enabled(at::kCUDA, true);
+    at::autocast::set_autocast_dtype(at::kCUDA, at::kBFloat16);
+    at::autocast::increment_nesting();
+  }
+  ~Bf16Autocast() {
+    if (!active_) return;
+    if (at::autocast::decrement_nesting() == 0) at::autocast::clear_cache();
+    at::autocast::set_autocast_enabled(at::kCUDA, was_enabled_);
+    at::autocast::set_autocast_dtype(at::kCUDA, was_dtype_);
+  }
+  Bf16Autocast(const Bf16Autocast&) = delete;
+  Bf16Autocast& operator=(const Bf16Autocast&) = delete;
+
+ private:
+  bool active_;
+  bool was_enabled_ = false;
+  at::ScalarType was_dtype_ = at::kBFloat16;
+};
+
+// Eval mode for the scope; every module's own flag comes back afterwards.
+class EvalModeGuard {
+ public:
+  explicit EvalModeGuard(torch::nn::Module& model) {
+    for (const auto& m : model.modules(/*include_self=*/true)) modes_.emplace_back(m, m->is_training());
+    model.eval();
+  }
+  ~EvalModeGuard() {
+    for (auto& [m, training] : modes_) m->train(training);  // pre-order: children after parents
+  }
+  EvalModeGuard(const EvalModeGuard&) = delete;
+  EvalModeGuard& operator=(const EvalModeGuard&) = delete;
+
+ private:
+  std::vector<std::pair<std::shared_ptr<torch::nn::Module>, bool>> modes_;
+};
+
+DetectionBatch on_device(const DetectionBatch& batch, const c10::Device& device) {
+  if (!batch.points.defined() || !batch.gt_boxes.defined())
+    throw std::invalid_argument("detector training: the batch has undefined points or gt_boxes");
+  if (batch.points.device() == device && batch.gt_boxes.device() == device) return batch;
+  return to_device(batch, device);
+}
+
+DetectionLoss loss_of(CenterPointImpl& model, const DetectionBatch& batch, bool bf16_autocast) {
+  const DetectorConfig& config = model.config();
+  HeadOutput output;
+  {
+    const Bf16Autocast autocast(bf16_autocast, model.device());
+    output = model.forward(batch);
+  }
+  const std::vector<TaskTargets> targets = build_center_targets(
+      batch.gt_boxes, model.classes_per_task(), model.head_grid(), config.targets, config.head.with_velocity);
+  return detection_loss(output, targets, config.loss);
+}
+
+DetectionLoss detached(const DetectionLoss& loss) {
+  return {loss.total.detach(), loss.heatmap.detach(), loss.loc.detach()};
+}
+
+}  // namespace
+
+TrainStepResult train_step(CenterPointImpl& model, OneCycleOptimizer& optimizer, const DetectionBatch& batch,
+                           const TrainStepOptions& options) {
+  const DetectionBatch input = on_device(batch, model.device());
+  model.train();
+  optimizer.zero_grad();
+  TrainStepResult result;
+  result.learning_rate = optimizer.current_learning_rate();
+  result.beta1 = optimizer.current_beta1();
+  const DetectionLoss loss = loss_of(model, input, options.bf16_autocast);
+  loss.total.backward();
+  result.grad_norm = clip_grad_norm(optimizer.parameters(), optimizer.config().grad_norm_clip);
+  optimizer.step();
+  result.loss = detached(loss);
+  return result;
+}
+
+DetectionLoss evaluation_loss(CenterPointImpl& model, const DetectionBatch& batch, bool bf16_autocast) {
+  const DetectionBatch input = on_device(batch, model.device());
+  const EvalModeGuard eval(model);
+  const c10::NoGradGuard no_grad;
+  return detached(loss_of(model, input, bf16_autocast));
+}
+
+std::vector<FrameDetections> predict(CenterPointImpl& model, const DetectionBatch& batch, bool bf16_autocast) {
+  if (!batch.points.defined()) throw std::invalid_argument("predict: the batch has no points tensor");
+  DetectionBatch input = batch;
+  input.points = batch.points.to(model.device());
+  const EvalModeGuard eval(model);
+  const c10::NoGradGuard no_grad;
+  HeadOutput output;
+  {
+    const Bf16Autocast autocast(bf16_autocast, model.device());
+    output = model.forward(input);
+  }
+  return decode_detections(output, model.classes_per_task(), model.head_grid(), model.config().post_process);
+}
+
+std::vector<std::vector<toda::data::Box3D>> to_boxes(const std::vector<FrameDetections>& detections,
+                                                     const std::vector<std::string>& class_names) {
+  std::vector<toda::data::ObjectClass> classes;
+  for (const std::string& name : class_names) classes.push_back(toda::data::parse_object_class(name));
+  std::vector<std::vector<toda::data::Box3D>> out(detections.size());
+  for (std::size_t f = 0; f < detections.size(); ++f) {
+    const FrameDetections& d = detections[f];
+    const at::Tensor boxes = d.boxes.to(at::kCPU, at::kDouble).contiguous();
+    const at::Tensor scores = d.scores.to(at::kCPU, at::kFloat).contiguous();
+    const at::Tensor labels = d.labels.to(at::kCPU, at::kLong).contiguous();
+    if (boxes.dim() != 2 || (boxes.size(1) != 7 && boxes.size(1) != 9) || scores.numel() != boxes.size(0) ||
+        labels.numel() != boxes.size(0))
+      throw std::invalid_argument("to_boxes: frame " + std::to_string(f) +
+                                  " needs boxes [K, 7 or 9] with K scores and labels");
+    const auto b = boxes.accessor<double, 2>();
+    const auto s = scores.accessor<float, 1>();
+    const auto l = labels.accessor<std::int64_t, 1>();
+    out[f].reserve(static_cast<std::size_t>(boxes.size(0)));
+    for (std::int64_t k = 0; k < boxes.size(0); ++k) {
+      if (l[k] < 1 || l[k] > static_cast<std::int64_t>(class_names.size()))
+        throw std::invalid_argument("to_boxes: frame " + std::to_string(f) + " box " + std::to_string(k) +
+                                    " has label " + std::to_string(l[k]) + ", outside the " +
+                                    std::to_string(class_names.size()) + " class names");
+      toda::data::Box3D box;
+      box.center = {b[k][0], b[k][1], b[k][2]};
+      box.size = {b[k][3], b[k][4], b[k][5]};
+      box.heading = toda::data::wrap_angle(b[k][6]);
+      box.cls = classes[static_cast<std::size_t>(l[k] - 1)];
+      box.label = class_names[static_cast<std::size_t>(l[k] - 1)];
+      box.score = s[k];
+      if (boxes.size(1) == 9) box.velocity = Eigen::Vector2d(b[k][7], b[k][8]);
+      out[f].push_back(std::move(box));
+    }
+  }
+  return out;
+}
+
+std::vector<std::vector<toda::data::Box3D>> predict_boxes(CenterPointImpl& model, const DetectionBatch& batch,
+                                                          bool bf16_autocast) {
+  return to_boxes(predict(model, batch, bf16_autocast), model.config().class_names());
+}
+
+}  // namespace toda::model

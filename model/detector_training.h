@@ -1,0 +1,67 @@
+// Training and inference steps of the CenterPoint detector: one optimisation
+// step (forward, targets, loss, backward, gradient-norm clip, adam_onecycle
+// step, which also advances the schedule), and the prediction helpers that
+// decode the head into boxes per frame.
+//
+// Guarantees:
+//  - On CUDA the forward pass runs under bf16 autocast (convolutions and
+//    linear layers in bfloat16, the loss in float32); on the CPU, and with
+//    autocast off, everything runs in the parameters' dtype. Autocast state
+//    is restored afterwards, also on exceptions.
+//  - train_step leaves the model in training mode; predict restores every
+//    module's mode after running in eval mode without gradients.
+//  - The batch is copied to the model's device when it is elsewhere.
+//  - No host synchronisation inside train_step beyond the pillar grouping's
+//    (the loss parts come back as device tensors).
+#pragma once
+
+#include <ATen/core/Tensor.h>
+
+#include <string>
+#include <vector>
+
+#include "augment/data/box.h"
+#include "model/box_decoding.h"
+#include "model/centerpoint.h"
+#include "model/detection_batch.h"
+#include "model/detection_loss.h"
+#include "model/one_cycle_optimizer.h"
+
+namespace toda::model {
+
+struct TrainStepOptions {
+  bool bf16_autocast = true;  // on CUDA only; ignored on the CPU
+};
+
+struct TrainStepResult {
+  DetectionLoss loss;       // detached float32 scalars, on the model's device
+  at::Tensor grad_norm;     // the gradient norm before clipping (0-dim)
+  double learning_rate = 0; // the LR this step used
+  double beta1 = 0;         // the Adam beta1 this step used
+};
+
+// One step on `batch` (gt_boxes as targets). The optimizer must hold the
+// model's parameters; its config's grad_norm_clip is applied.
+TrainStepResult train_step(CenterPointImpl& model, OneCycleOptimizer& optimizer, const DetectionBatch& batch,
+                           const TrainStepOptions& options = {});
+
+// The loss on `batch` without a step and without gradients, in eval mode
+// (validation loss). Restores the model's modes.
+DetectionLoss evaluation_loss(CenterPointImpl& model, const DetectionBatch& batch, bool bf16_autocast = false);
+
+// The decoded detections of each frame (eval mode, no gradients; boxes on
+// the model's device).
+std::vector<FrameDetections> predict(CenterPointImpl& model, const DetectionBatch& batch, bool bf16_autocast = false);
+
+// Detections as Box3D per frame: class from the 1-based label into
+// class_names (ObjectClass names), label = that name, score, heading wrapped
+// to [-pi, pi), velocity when the boxes carry it. Throws
+// std::invalid_argument for a label outside class_names.
+std::vector<std::vector<toda::data::Box3D>> to_boxes(const std::vector<FrameDetections>& detections,
+                                                     const std::vector<std::string>& class_names);
+
+// predict + to_boxes with the model's class names.
+std::vector<std::vector<toda::data::Box3D>> predict_boxes(CenterPointImpl& model, const DetectionBatch& batch,
+                                                          bool bf16_autocast = false);
+
+}  // namespace toda::model

@@ -1,0 +1,155 @@
+// The coordinator's core: experiments move through their stages, stage
+// attempts are gang-scheduled onto leased workers, and everything is kept in
+// the SQLite store. The gRPC services (experiments_service.h,
+// workers_service.h) are thin front-ends over this class.
+//
+// Guarantees:
+// - Every call validates its request first and changes nothing when it
+//   throws; each change is one SQLite transaction (state, attempts,
+//   assignments, events), so a failed call leaves the store as it was.
+// - Every experiment state change goes through next_state
+//   (experiment_state.h) and is logged as an event.
+// - A stage attempt is handed to all of its workers at once (scheduler.h).
+//   When one of them fails, is lost (no heartbeat for missed_heartbeats
+//   intervals) or re-registers, the attempt fails, its other workers are told
+//   to stop, and the stage is queued again with generation + 1 (up to the
+//   config's max_attempts failures).
+// - After a restart on the same database, experiments are where they were;
+//   an attempt that was running is failed ("coordinator restarted", not
+//   counted against max_attempts) and requeued with generation + 1, and
+//   registered workers get a fresh lease.
+// Thread-safe: one lock serialises all state; long polls and watches wait
+// without holding it.
+#pragma once
+
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "server/artifact_registry.h"
+#include "server/coordinator_error.h"
+#include "server/coordinator_store.h"
+#include "server/experiment_state.h"
+#include "server/scheduler.h"
+#include "toda/v1/experiments.pb.h"
+#include "toda/v1/workers.pb.h"
+
+namespace toda::server {
+
+class CoordinatorMetrics;
+
+struct CoordinatorOptions {
+  std::string db_path = "toda-coordinator.db";
+  std::string artifact_root = "toda-artifacts";
+  // Workers heartbeat this often; one that misses `missed_heartbeats`
+  // consecutive intervals is LOST.
+  std::chrono::milliseconds heartbeat_interval{2000};
+  int missed_heartbeats = 3;
+  // Largest experiment config accepted (RESOURCE_EXHAUSTED above it).
+  std::size_t max_config_bytes = 1 << 20;
+  // At most this many overrides per submission.
+  int max_overrides = 256;
+  // TCPStore port for a group whose rank 0 trainer offered none and whose
+  // host is not this machine (see RegisterWorkerRequest.store_port).
+  int fallback_store_port = 29500;
+  SchedulerOptions scheduler;
+};
+
+class Coordinator {
+ public:
+  // Opens (or creates) the store and recovers what a previous coordinator
+  // left. Throws std::runtime_error for an unusable database or artifact root.
+  explicit Coordinator(const CoordinatorOptions& options, CoordinatorMetrics* metrics = nullptr);
+  ~Coordinator();
+  Coordinator(const Coordinator&) = delete;
+  Coordinator& operator=(const Coordinator&) = delete;
+
+  // Experiments service. Each throws CoordinatorError (see experiments.proto
+  // for the codes).
+  v1::SubmitExperimentResponse submit(const v1::SubmitExperimentRequest& request);
+  v1::Experiment get(const std::string& id);
+  v1::ListExperimentsResponse list(const v1::ListExperimentsRequest& request);
+  v1::Experiment cancel(const v1::CancelExperimentRequest& request);
+  v1::GetResultsResponse results(const std::string& id);
+  // Calls `sink` with the snapshot, then with each event as it is logged,
+  // until the experiment is final (after that event), `sink` returns false,
+  // or `stop()` returns true (checked a few times a second). Throws
+  // CoordinatorError NOT_FOUND, or UNAVAILABLE when the coordinator shuts down.
+  void watch(const std::string& id, const std::function<bool(const v1::ExperimentEvent&)>& sink,
+             const std::function<bool()>& stop);
+
+  // Workers service.
+  v1::RegisterWorkerResponse register_worker(const v1::RegisterWorkerRequest& request);
+  v1::HeartbeatResponse heartbeat(const v1::HeartbeatRequest& request);
+  // Waits up to request.wait_ms, or until `stop()` returns true.
+  v1::GetAssignmentResponse get_assignment(const v1::GetAssignmentRequest& request,
+                                           const std::function<bool()>& stop);
+  v1::ReportProgressResponse report_progress(const v1::ReportProgressRequest& request);
+  v1::CompleteAssignmentResponse complete(const v1::CompleteAssignmentRequest& request);
+  void deregister(const v1::DeregisterWorkerRequest& request);
+  v1::ListWorkersResponse list_workers(const v1::ListWorkersRequest& request);
+
+  // Marks every worker whose lease ran out LOST and fails its attempt.
+  // Returns how many were lost. A background thread of CoordinatorServer
+  // calls it; tests may too.
+  int expire_leases();
+
+  // Wakes every long poll and watch; later waits return at once.
+  void shutdown();
+
+  const CoordinatorOptions& options() const { return options_; }
+  const ArtifactRegistry& artifacts() const { return artifacts_; }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  struct Lease {
+    Clock::time_point deadline;
+    std::int64_t last_heartbeat_unix_ms = 0;
+  };
+  struct ProgressOrigin {
+    std::int64_t step = 0;
+    Clock::time_point time;
+  };
+
+  // Everything below requires mu_.
+  ExperimentRow experiment_locked(const std::string& id);
+  WorkerRow leased_worker_locked(const std::string& worker_id, std::int64_t generation);
+  AssignmentRow owned_assignment_locked(const WorkerRow& worker, const std::string& assignment_id);
+  void renew_lease_locked(const std::string& worker_id);
+  std::chrono::milliseconds lease_timeout() const;
+
+  std::int64_t emit_locked(const std::string& experiment_id, v1::ExperimentEvent event);
+  void change_state_locked(ExperimentRow& row, Trigger trigger, const std::string& reason);
+  void emit_attempt_locked(const AttemptRow& attempt, const std::string& reason,
+                           const std::vector<std::string>& workers = {});
+  void refresh_worker_state_locked(const std::string& worker_id);
+  void abort_live_assignments_locked(const AttemptRow& attempt);
+  void stage_succeeded_locked(ExperimentRow& row, AttemptRow& attempt);
+  void fail_attempt_locked(ExperimentRow& row, AttemptRow& attempt, const std::string& reason, bool retryable,
+                           bool counts_toward_limit);
+  void fail_assignment_of_lost_worker_locked(const std::string& worker_id, const std::string& reason);
+  std::vector<v1::Artifact> validated_artifacts_locked(const google::protobuf::RepeatedPtrField<v1::Artifact>& in,
+                                                       const v1::Assignment& assignment);
+  void schedule_locked();
+  void start_attempt_locked(const Placement& placement);
+  void publish_gauges_locked();
+  void recover_locked();
+
+  CoordinatorOptions options_;
+  CoordinatorMetrics* metrics_;
+  std::mutex mu_;
+  std::condition_variable changed_;
+  CoordinatorStore store_;
+  ArtifactRegistry artifacts_;
+  std::map<std::string, Lease> leases_;
+  std::map<std::string, ProgressOrigin> progress_origin_;  // by assignment id
+  std::int64_t last_event_seq_ = 0;
+  bool shutting_down_ = false;
+};
+
+}  // namespace toda::server

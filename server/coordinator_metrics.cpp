@@ -1,0 +1,108 @@
+#include "server/coordinator_metrics.h"
+
+#include <prometheus/text_serializer.h>
+
+#include <algorithm>
+#include <cctype>
+#include <sstream>
+#include <stdexcept>
+
+#include "server/coordinator_error.h"
+#include "server/experiment_state.h"
+#include "server/metrics_endpoint.h"
+
+namespace toda::server {
+
+namespace {
+
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return s;
+}
+
+const prometheus::Histogram::BucketBoundaries& rpc_buckets() {
+  static const prometheus::Histogram::BucketBoundaries buckets = {
+      0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10, 30, 60};
+  return buckets;
+}
+
+}  // namespace
+
+std::string metric_label(v1::ExperimentState state) { return lower(state_name(state)); }
+
+std::string metric_label(v1::WorkerRole role) {
+  switch (role) {
+    case v1::WORKER_ROLE_TRAINER: return "trainer";
+    case v1::WORKER_ROLE_AUGMENTER: return "augmenter";
+    default: return "unspecified";
+  }
+}
+
+std::string metric_label(v1::WorkerState state) {
+  switch (state) {
+    case v1::WORKER_STATE_IDLE: return "idle";
+    case v1::WORKER_STATE_BUSY: return "busy";
+    case v1::WORKER_STATE_LOST: return "lost";
+    default: return "unspecified";
+  }
+}
+
+CoordinatorMetrics::CoordinatorMetrics()
+    : registry_(std::make_shared<prometheus::Registry>()),
+      experiments_(prometheus::BuildGauge()
+                       .Name("toda_experiments")
+                       .Help("Experiments known to the coordinator, by state")
+                       .Register(*registry_)),
+      workers_(prometheus::BuildGauge()
+                   .Name("toda_workers")
+                   .Help("Registered workers, by role and lease state")
+                   .Register(*registry_)),
+      rpc_duration_(prometheus::BuildHistogram()
+                        .Name("toda_rpc_duration_seconds")
+                        .Help("Time spent in each coordinator RPC (streams and long polls: the call's lifetime)")
+                        .Register(*registry_)),
+      rpc_requests_(prometheus::BuildCounter()
+                        .Name("toda_rpc_requests_total")
+                        .Help("Coordinator RPCs finished, by method and gRPC status code")
+                        .Register(*registry_)) {
+  set_experiments({});
+  set_workers({});
+}
+
+CoordinatorMetrics::~CoordinatorMetrics() = default;
+
+void CoordinatorMetrics::set_experiments(const std::map<v1::ExperimentState, int>& counts) {
+  for (int v = v1::EXPERIMENT_STATE_QUEUED; v <= v1::EXPERIMENT_STATE_CANCELLED; ++v) {
+    const auto state = static_cast<v1::ExperimentState>(v);
+    const auto it = counts.find(state);
+    experiments_.Add({{"state", metric_label(state)}}).Set(it == counts.end() ? 0 : it->second);
+  }
+}
+
+void CoordinatorMetrics::set_workers(const std::map<std::pair<v1::WorkerRole, v1::WorkerState>, int>& counts) {
+  for (const auto role : {v1::WORKER_ROLE_TRAINER, v1::WORKER_ROLE_AUGMENTER}) {
+    for (const auto state : {v1::WORKER_STATE_IDLE, v1::WORKER_STATE_BUSY, v1::WORKER_STATE_LOST}) {
+      const auto it = counts.find({role, state});
+      workers_.Add({{"role", metric_label(role)}, {"state", metric_label(state)}})
+          .Set(it == counts.end() ? 0 : it->second);
+    }
+  }
+}
+
+void CoordinatorMetrics::observe_rpc(const std::string& method, grpc::StatusCode code, double seconds) {
+  rpc_duration_.Add({{"method", method}}, rpc_buckets()).Observe(seconds);
+  rpc_requests_.Add({{"method", method}, {"code", status_code_name(code)}}).Increment();
+}
+
+int CoordinatorMetrics::expose(const std::string& host, int port) {
+  endpoint_ = std::make_unique<MetricsEndpoint>(host, port, registry_);
+  return endpoint_->port();
+}
+
+std::string CoordinatorMetrics::text() const {
+  std::ostringstream out;
+  prometheus::TextSerializer().Serialize(out, registry_->Collect());
+  return out.str();
+}
+
+}  // namespace toda::server

@@ -1,0 +1,68 @@
+// Every Prometheus metric the coordinator exports, defined in one place:
+//
+//   toda_experiments{state}                  gauge: experiments in each state
+//   toda_workers{role,state}                 gauge: registered workers by role and lease state
+//   toda_rpc_duration_seconds{method}        histogram: handler time of each RPC (for
+//                                            streams and long polls, the call's lifetime)
+//   toda_rpc_requests_total{method,code}     counter: finished RPCs by status code
+//
+// Label values are lower case ("queued", "trainer", "idle"); `code` is the
+// canonical gRPC name ("OK", "NOT_FOUND"). Every state and role series
+// exists from the start (at 0), so dashboards and alerts see them before the
+// first experiment. Thread-safe.
+#pragma once
+
+#include <prometheus/counter.h>
+#include <prometheus/family.h>
+#include <prometheus/gauge.h>
+#include <prometheus/histogram.h>
+#include <prometheus/registry.h>
+
+#include <grpcpp/support/status.h>
+
+#include <map>
+#include <memory>
+#include <string>
+#include <utility>
+
+#include "toda/v1/experiments.pb.h"
+#include "toda/v1/workers.pb.h"
+
+namespace toda::server {
+
+class MetricsEndpoint;
+
+class CoordinatorMetrics {
+ public:
+  CoordinatorMetrics();
+  ~CoordinatorMetrics();
+  CoordinatorMetrics(const CoordinatorMetrics&) = delete;
+  CoordinatorMetrics& operator=(const CoordinatorMetrics&) = delete;
+
+  // Sets every state's gauge; states missing from `counts` are 0.
+  void set_experiments(const std::map<v1::ExperimentState, int>& counts);
+  void set_workers(const std::map<std::pair<v1::WorkerRole, v1::WorkerState>, int>& counts);
+  void observe_rpc(const std::string& method, grpc::StatusCode code, double seconds);
+
+  // Serves /metrics on host:port over HTTP (port 0 picks a free one; see
+  // metrics_endpoint.h) and returns the bound port. Throws
+  // std::runtime_error when it cannot bind.
+  int expose(const std::string& host, int port);
+  // The exposition text, as a scrape would return it.
+  std::string text() const;
+
+ private:
+  std::shared_ptr<prometheus::Registry> registry_;
+  prometheus::Family<prometheus::Gauge>& experiments_;
+  prometheus::Family<prometheus::Gauge>& workers_;
+  prometheus::Family<prometheus::Histogram>& rpc_duration_;
+  prometheus::Family<prometheus::Counter>& rpc_requests_;
+  std::unique_ptr<MetricsEndpoint> endpoint_;
+};
+
+// The label value of a state, role or worker state ("pseudo_label", "augmenter", "lost").
+std::string metric_label(v1::ExperimentState state);
+std::string metric_label(v1::WorkerRole role);
+std::string metric_label(v1::WorkerState state);
+
+}  // namespace toda::server

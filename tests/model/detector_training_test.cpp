@@ -1,0 +1,185 @@
+// Training steps and prediction helpers: a step lowers the loss on a fixed
+// batch and follows the one-cycle schedule; predictions come back per frame
+// as Box3D; modes and autocast state are restored; on CUDA the bf16 step
+// trains too.
+#include "model/detector_training.h"
+
+#include <ATen/Context.h>
+#include <ATen/Parallel.h>
+#include <ATen/autocast_mode.h>
+#include <ATen/ops/cat.h>
+#include <ATen/ops/full.h>
+#include <ATen/ops/rand.h>
+#include <ATen/ops/tensor.h>
+#include <gtest/gtest.h>
+#include <torch/cuda.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+namespace toda::model {
+namespace {
+
+class SingleThread : public ::testing::Environment {
+ public:
+  void SetUp() override { at::set_num_threads(1); }
+};
+const auto* const kSingleThread = ::testing::AddGlobalTestEnvironment(new SingleThread);
+
+DetectorConfig small_config() {
+  DetectorConfig c;
+  c.name = "training";
+  c.point_cloud_range = {-12.8f, -12.8f, -2.f, 12.8f, 12.8f, 4.f};
+  c.encoder.pillar_size = {0.4f, 0.4f};
+  c.encoder.filters = {16, 16};
+  c.backbone.layer_nums = {1, 1};
+  c.backbone.layer_strides = {2, 2};
+  c.backbone.num_filters = {16, 32};
+  c.backbone.upsample_strides = {1, 2};
+  c.backbone.num_upsample_filters = {16, 16};
+  c.head.shared_conv_channels = 16;
+  c.head.head_conv_channels = 16;
+  c.targets.out_size_factor = 2;
+  c.loss.code_weights = {1, 1, 1, 1, 1, 1, 0.2, 0.2};
+  c.optimizer.lr = 3e-3;
+  return c;
+}
+
+// Two frames, each with points filling two car boxes and a flat ground.
+DetectionBatch fixed_batch() {
+  at::manual_seed(4);
+  const float cars[2][2][2] = {{{3, 2}, {-6, 5}}, {{-4, -5}, {7, -7}}};
+  std::vector<at::Tensor> points;
+  at::Tensor boxes = at::zeros({2, 2, 8});
+  for (int f = 0; f < 2; ++f) {
+    for (int k = 0; k < 2; ++k) {
+      const float x = cars[f][k][0], y = cars[f][k][1];
+      const at::Tensor xyz = (at::rand({250, 3}) - 0.5) * at::tensor({4.4f, 1.8f, 1.5f}) + at::tensor({x, y, 0.8f});
+      points.push_back(at::cat({at::full({250, 1}, float(f)), xyz, at::rand({250, 1})}, 1));
+      boxes[f][k].copy_(at::tensor({x, y, 0.8f, 4.5f, 1.9f, 1.6f, 0.3f * float(k), 1.f}));
+    }
+    at::Tensor ground = (at::rand({1000, 3}) * 2 - 1) * 12;
+    ground.select(1, 2).zero_();
+    points.push_back(at::cat({at::full({1000, 1}, float(f)), ground, at::rand({1000, 1})}, 1));
+  }
+  DetectionBatch batch;
+  batch.batch_size = 2;
+  batch.points = at::cat(points);
+  batch.gt_boxes = boxes;
+  batch.frame_ids = {"f0", "f1"};
+  return batch;
+}
+
+TEST(TrainStep, LowersTheLossOnAFixedBatchAndFollowsTheSchedule) {
+  at::manual_seed(0);
+  CenterPoint model(small_config());
+  OneCycleOptimizer optimizer(*model, model->config().optimizer, /*total_steps=*/8);
+  const DetectionBatch batch = fixed_batch();
+  std::vector<double> losses;
+  for (int step = 0; step < 8; ++step) {
+    const double expected_lr = optimizer.schedule().learning_rate(step);
+    const TrainStepResult r = train_step(*model, optimizer, batch);
+    EXPECT_DOUBLE_EQ(r.learning_rate, expected_lr);
+    EXPECT_TRUE(r.grad_norm.isfinite().item<bool>());
+    EXPECT_GT(r.grad_norm.item<double>(), 0);
+    EXPECT_NEAR(r.loss.total.item<double>(),
+                r.loss.heatmap.item<double>() * model->config().loss.cls_weight + r.loss.loc.item<double>(), 1e-5);
+    EXPECT_FALSE(r.loss.total.requires_grad());
+    losses.push_back(r.loss.total.item<double>());
+  }
+  EXPECT_EQ(optimizer.schedule_step(), 8);
+  EXPECT_LT(losses[1], losses[0]);  // the first step already helps
+  EXPECT_LT(losses.back(), 0.8 * losses.front()) << losses.front() << " -> " << losses.back();
+  EXPECT_TRUE(model->is_training());
+}
+
+TEST(TrainStep, ClipsTheGradientNorm) {
+  at::manual_seed(0);
+  DetectorConfig config = small_config();
+  config.optimizer.grad_norm_clip = 1e-3;  // far below the first step's norm
+  CenterPoint model(config);
+  OneCycleOptimizer optimizer(*model, config.optimizer, 4);
+  const TrainStepResult r = train_step(*model, optimizer, fixed_batch());
+  EXPECT_GT(r.grad_norm.item<double>(), 1e-3);
+  // The grads the optimizer used were scaled to the clip norm.
+  double sum = 0;
+  for (const NamedParameter& p : optimizer.parameters())
+    if (p.tensor.grad().defined()) sum += p.tensor.grad().pow(2).sum().item<double>();
+  EXPECT_NEAR(std::sqrt(sum), 1e-3, 1e-5);
+}
+
+TEST(Predict, GivesBoxesPerFrameAndRestoresTheModes) {
+  at::manual_seed(0);
+  CenterPoint model(small_config());
+  model->dense_head->eval();  // a mixed state that must survive
+  const DetectionBatch batch = fixed_batch();
+  const std::vector<FrameDetections> raw = predict(*model, batch);
+  ASSERT_EQ(raw.size(), 2u);
+  const auto boxes = predict_boxes(*model, batch);
+  ASSERT_EQ(boxes.size(), 2u);
+  for (std::size_t f = 0; f < 2; ++f) {
+    ASSERT_EQ(boxes[f].size(), static_cast<std::size_t>(raw[f].boxes.size(0)));
+    for (const toda::data::Box3D& b : boxes[f]) {
+      EXPECT_EQ(b.cls, toda::data::ObjectClass::kCar);
+      EXPECT_GT(b.score, model->config().post_process.score_threshold);
+      EXPECT_TRUE((b.size.array() > 0).all());
+    }
+  }
+  EXPECT_TRUE(model->is_training());
+  EXPECT_TRUE(model->backbone_2d->is_training());
+  EXPECT_FALSE(model->dense_head->is_training());
+  const DetectionLoss eval_loss = evaluation_loss(*model, batch);
+  EXPECT_TRUE(eval_loss.total.isfinite().item<bool>());
+  EXPECT_FALSE(model->dense_head->is_training());
+}
+
+TEST(ToBoxes, ConvertsDetectionsWithClassesScoresAndVelocity) {
+  FrameDetections d;
+  d.boxes = at::tensor({1.f, 2.f, 0.5f, 4.f, 2.f, 1.5f, 3.5f, 0.3f, -0.1f,  //
+                        -3.f, 4.f, 1.f, 0.8f, 0.6f, 1.7f, -0.2f, 0.f, 0.f})
+                .reshape({2, 9});
+  d.scores = at::tensor({0.9f, 0.4f});
+  d.labels = at::tensor({1, 2}, at::kLong);
+  const auto out = to_boxes({d, FrameDetections{at::zeros({0, 7}), at::zeros({0}), at::zeros({0}, at::kLong)}},
+                            {"car", "pedestrian"});
+  ASSERT_EQ(out.size(), 2u);
+  ASSERT_EQ(out[0].size(), 2u);
+  EXPECT_TRUE(out[1].empty());
+  const toda::data::Box3D& car = out[0][0];
+  EXPECT_EQ(car.cls, toda::data::ObjectClass::kCar);
+  EXPECT_EQ(car.label, "car");
+  EXPECT_FLOAT_EQ(car.score, 0.9f);
+  EXPECT_NEAR(car.center.x(), 1.0, 1e-6);
+  EXPECT_NEAR(car.size.z(), 1.5, 1e-6);
+  EXPECT_NEAR(car.heading, 3.5 - 2 * M_PI, 1e-6);  // wrapped into [-pi, pi)
+  ASSERT_TRUE(car.velocity.has_value());
+  EXPECT_NEAR(car.velocity->x(), 0.3, 1e-6);
+  EXPECT_EQ(out[0][1].cls, toda::data::ObjectClass::kPedestrian);
+  d.labels = at::tensor({1, 3}, at::kLong);
+  EXPECT_THROW(to_boxes({d}, {"car", "pedestrian"}), std::invalid_argument);
+}
+
+TEST(TrainStepCuda, Bf16StepTrainsAndLeavesAutocastOff) {
+  if (!torch::cuda::is_available()) GTEST_SKIP() << "no CUDA device on this machine";
+  const DetectionBatch batch = fixed_batch();
+  at::manual_seed(0);
+  CenterPoint fp32(small_config());
+  at::manual_seed(0);
+  CenterPoint bf16(small_config());
+  fp32->to(at::kCUDA);
+  bf16->to(at::kCUDA);
+  OneCycleOptimizer opt32(*fp32, fp32->config().optimizer, 8);
+  OneCycleOptimizer opt16(*bf16, bf16->config().optimizer, 8);
+  const double first32 = train_step(*fp32, opt32, batch, {/*bf16_autocast=*/false}).loss.total.item<double>();
+  std::vector<double> losses;
+  for (int step = 0; step < 8; ++step) losses.push_back(train_step(*bf16, opt16, batch).loss.total.item<double>());
+  EXPECT_FALSE(at::autocast::is_autocast_enabled(at::kCUDA));
+  // Same weights, same batch: bf16 changes the first loss a little, not much.
+  EXPECT_NE(losses[0], first32);
+  EXPECT_NEAR(losses[0], first32, 0.05 * first32);
+  EXPECT_LT(losses.back(), 0.8 * losses.front());
+}
+
+}  // namespace
+}  // namespace toda::model

@@ -1,0 +1,200 @@
+// The control CLI (`toda submit | list | status | watch | cancel | results |
+// workers`) run in-process against a coordinator on loopback.
+#include "client/control_commands.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "server/rendezvous.h"
+#include "server_test_support.h"
+
+namespace toda::client {
+namespace {
+
+using namespace server::testing_support;
+
+struct CliRun {
+  int code = -1;
+  std::string out;
+  std::string err;
+};
+
+// Runs `toda <args...>` through the same CLI::App set-up as toda_main.
+CliRun toda(std::vector<std::string> args) {
+  CLI::App app{"toda"};
+  app.require_subcommand(1);
+  int exit_code = 0;
+  add_control_commands(app, exit_code);
+  std::vector<std::string> argv_storage = {"toda"};
+  argv_storage.insert(argv_storage.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : argv_storage) argv.push_back(a.data());
+  std::ostringstream out, err;
+  auto* old_out = std::cout.rdbuf(out.rdbuf());
+  auto* old_err = std::cerr.rdbuf(err.rdbuf());
+  CliRun run;
+  try {
+    app.parse(static_cast<int>(argv.size()), argv.data());
+    run.code = exit_code;
+  } catch (const CLI::ParseError& e) {
+    run.code = app.exit(e);
+  }
+  std::cout.rdbuf(old_out);
+  std::cerr.rdbuf(old_err);
+  run.out = out.str();
+  run.err = err.str();
+  return run;
+}
+
+class ControlCommandsTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    server_ = std::make_unique<server::CoordinatorServer>(loopback_options(dir_, 150));
+    address_ = server_->target();
+    config_ = dir_.path + "/experiment.yaml";
+    std::ofstream(config_) << "name: cli-test\nseed: 5\nstages: [evaluate]\nservice: {trainers: 1, augmenters: 0}\n";
+  }
+  CliRun ctl(std::vector<std::string> args) {
+    args.push_back("--coordinator");
+    args.push_back(address_);
+    return toda(args);
+  }
+
+  ScratchDir dir_{"control_commands"};
+  std::unique_ptr<server::CoordinatorServer> server_;
+  std::string address_;
+  std::string config_;
+};
+
+TEST(ControlCommandsUnreachable, ExitCodeTwoWithOneLineFast) {
+  const int port = server::pick_free_port();  // nothing listens there
+  const auto start = std::chrono::steady_clock::now();
+  const auto run = toda({"status", "exp-000001", "--coordinator", "127.0.0.1:" + std::to_string(port)});
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_EQ(run.code, 2);
+  EXPECT_TRUE(run.out.empty());
+  EXPECT_NE(run.err.find("cannot reach the coordinator at 127.0.0.1:" + std::to_string(port)), std::string::npos)
+      << run.err;
+  EXPECT_EQ(std::count(run.err.begin(), run.err.end(), '\n'), 1) << run.err;
+  EXPECT_LT(seconds, 3.0);
+  // The address also comes from TODA_COORDINATOR.
+  ::setenv("TODA_COORDINATOR", ("127.0.0.1:" + std::to_string(port)).c_str(), 1);
+  const auto from_env = toda({"list", "--connect-timeout", "0.5"});
+  ::unsetenv("TODA_COORDINATOR");
+  EXPECT_EQ(from_env.code, 2);
+  EXPECT_NE(from_env.err.find(std::to_string(port)), std::string::npos) << from_env.err;
+}
+
+TEST_F(ControlCommandsTest, SubmitListStatusCancel) {
+  auto run = ctl({"submit", config_, "--set", "seed=6"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_EQ(run.out, "exp-000001  cli-test  QUEUED\n");
+
+  run = ctl({"submit", config_, "--json", "--name", "second"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  const auto json = nlohmann::json::parse(run.out);
+  EXPECT_EQ(json["experiment"]["id"], "exp-000002");
+  EXPECT_EQ(json["experiment"]["name"], "second");
+  EXPECT_EQ(json["experiment"]["state"], "EXPERIMENT_STATE_QUEUED");
+  EXPECT_EQ(json["created"], true);
+
+  run = ctl({"list"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_EQ(run.out.find("ID"), 0u) << run.out;
+  EXPECT_LT(run.out.find("exp-000002"), run.out.find("exp-000001")) << run.out;  // newest first
+  run = ctl({"list", "--json", "--limit", "1"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_EQ(nlohmann::json::parse(run.out)["experiments"].size(), 1u);
+  run = ctl({"list", "--state", "bogus"});
+  EXPECT_EQ(run.code, 1);
+  EXPECT_NE(run.err.find("bogus"), std::string::npos);
+
+  run = ctl({"status", "exp-000001"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_NE(run.out.find("QUEUED"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("evaluate(1T/0A)"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("seed=6"), std::string::npos) << run.out;
+  run = ctl({"status", "exp-000404"});
+  EXPECT_EQ(run.code, 1);
+  EXPECT_NE(run.err.find("NOT_FOUND"), std::string::npos) << run.err;
+
+  run = ctl({"cancel", "exp-000001", "--reason", "typo"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_EQ(run.out, "exp-000001  CANCELLED\n");
+  run = ctl({"cancel", "exp-000001"});
+  EXPECT_EQ(run.code, 1);
+  EXPECT_NE(run.err.find("FAILED_PRECONDITION"), std::string::npos) << run.err;
+  run = ctl({"watch", "exp-000001"});
+  EXPECT_EQ(run.code, 1);  // it ended CANCELLED
+  EXPECT_NE(run.out.find("CANCELLED"), std::string::npos) << run.out;
+
+  run = ctl({"submit", dir_.path + "/missing.yaml"});
+  EXPECT_EQ(run.code, 1);
+  EXPECT_NE(run.err.find("missing.yaml"), std::string::npos);
+  std::ofstream(dir_.path + "/bad.yaml") << "stages: [targetmix\n";
+  run = ctl({"submit", dir_.path + "/bad.yaml"});
+  EXPECT_EQ(run.code, 1);
+  EXPECT_NE(run.err.find("INVALID_ARGUMENT"), std::string::npos) << run.err;
+}
+
+TEST_F(ControlCommandsTest, WatchFollowsAStageAndResultsPrintTheTable) {
+  auto run = ctl({"submit", config_});
+  ASSERT_EQ(run.code, 0) << run.err;
+  FakeWorker trainer(address_, v1::WORKER_ROLE_TRAINER);
+  ASSERT_TRUE(trainer.register_worker().ok());
+  trainer.start_heartbeats();
+
+  std::thread work([&] {
+    const auto a = trainer.take_assignment();
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));  // let the watch begin
+    v1::ReportProgressResponse progress;
+    EXPECT_TRUE(trainer.report(a.assignment_id(), 5, 10, 0.25, &progress).ok());
+    v1::ResultRow row;
+    row.set_run("toda");
+    row.set_split("target/val");
+    row.set_object_class("car");
+    row.set_ap(0.756);
+    row.set_nds(0.685);
+    row.set_closed_gap(0.9);
+    v1::CompleteAssignmentResponse done;
+    EXPECT_TRUE(trainer.complete(a.assignment_id(), true, &done, {}, {row}).ok());
+  });
+  run = ctl({"watch", "exp-000001"});
+  work.join();
+  EXPECT_EQ(run.code, 0) << run.err;
+  EXPECT_NE(run.out.find("evaluate g0  step 5/10 50%  loss 0.2500  64.0 samples/s"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("-> SUCCEEDED"), std::string::npos) << run.out;
+
+  run = ctl({"results", "exp-000001"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_NE(run.out.find("RUN"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("toda"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("75.6"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("68.5"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("90.0%"), std::string::npos) << run.out;
+  run = ctl({"results", "exp-000001", "--json"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  const double ap = nlohmann::json::parse(run.out)["rows"][0]["ap"];
+  EXPECT_DOUBLE_EQ(ap, 0.756);
+
+  run = ctl({"workers"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_NE(run.out.find(trainer.id()), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("idle"), std::string::npos) << run.out;
+  run = ctl({"workers", "--json"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_EQ(nlohmann::json::parse(run.out)["workers"][0]["role"], "WORKER_ROLE_TRAINER");
+  // A finished experiment: watch prints the snapshot and exits 0.
+  run = ctl({"watch", "exp-000001", "--json"});
+  EXPECT_EQ(run.code, 0);
+  EXPECT_EQ(nlohmann::json::parse(run.out.substr(0, run.out.find('\n')))["snapshot"]["state"],
+            "EXPERIMENT_STATE_SUCCEEDED");
+}
+
+}  // namespace
+}  // namespace toda::client

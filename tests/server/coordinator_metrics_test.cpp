@@ -1,0 +1,148 @@
+// The coordinator's /metrics endpoint, scraped over HTTP on loopback.
+#include "server/coordinator_metrics.h"
+
+#include <arpa/inet.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <regex>
+
+#include "server/metrics_endpoint.h"
+#include "server_test_support.h"
+
+namespace toda::server {
+namespace {
+
+using namespace testing_support;
+
+std::string http_request(int port, const std::string& request) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(static_cast<std::uint16_t>(port));
+  ::inet_pton(AF_INET, "127.0.0.1", &addr.sin_addr);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0) {
+    ::close(fd);
+    ADD_FAILURE() << "cannot connect to port " << port;
+    return "";
+  }
+  ::send(fd, request.data(), request.size(), 0);
+  std::string response;
+  char buffer[4096];
+  ssize_t n;
+  while ((n = ::recv(fd, buffer, sizeof(buffer), 0)) > 0) response.append(buffer, static_cast<std::size_t>(n));
+  ::close(fd);
+  return response;
+}
+
+std::string http_get(int port, const std::string& path) {
+  return http_request(port, "GET " + path + " HTTP/1.0\r\nHost: 127.0.0.1\r\n\r\n");
+}
+
+// The value of the sample line `series` (exact name and labels); -1 if absent.
+double sample(const std::string& text, const std::string& series) {
+  std::istringstream lines(text);
+  std::string line;
+  while (std::getline(lines, line)) {
+    if (line.compare(0, series.size(), series) == 0 && line.size() > series.size() && line[series.size()] == ' ') {
+      return std::stod(line.substr(series.size() + 1));
+    }
+  }
+  return -1;
+}
+
+TEST(CoordinatorMetrics, EveryStateSeriesExistsFromTheStart) {
+  CoordinatorMetrics metrics;
+  const auto text = metrics.text();
+  for (const char* s : {"queued", "targetmix", "pseudo_label", "advmix", "evaluate", "succeeded", "failed", "cancelled"}) {
+    EXPECT_EQ(sample(text, std::string("toda_experiments{state=\"") + s + "\"}"), 0) << s;
+  }
+  for (const char* role : {"trainer", "augmenter"}) {
+    for (const char* state : {"idle", "busy", "lost"}) {
+      EXPECT_EQ(sample(text, std::string("toda_workers{role=\"") + role + "\",state=\"" + state + "\"}"), 0);
+    }
+  }
+  metrics.set_experiments({{v1::EXPERIMENT_STATE_ADVMIX, 3}});
+  EXPECT_EQ(sample(metrics.text(), "toda_experiments{state=\"advmix\"}"), 3);
+  EXPECT_EQ(sample(metrics.text(), "toda_experiments{state=\"queued\"}"), 0);
+}
+
+TEST(CoordinatorMetrics, ScrapedFromARunningCoordinator) {
+  ScratchDir dir("metrics");
+  auto options = loopback_options(dir);
+  options.metrics_port = 0;
+  CoordinatorServer server(options);
+  ASSERT_GT(server.metrics_port(), 0);
+  auto experiments = v1::Experiments::NewStub(rpc::make_channel(server.target()));
+  submit(*experiments, kTinyConfig);
+  submit(*experiments, "stages: [evaluate]\nservice: {augmenters: 0}\n");
+  {
+    v1::GetExperimentRequest request;
+    request.set_id("missing");
+    v1::Experiment e;
+    grpc::ClientContext context;
+    EXPECT_EQ(experiments->GetExperiment(with_deadline(context), request, &e).error_code(),
+              grpc::StatusCode::NOT_FOUND);
+  }
+  FakeWorker trainer(server.target(), v1::WORKER_ROLE_TRAINER);
+  ASSERT_TRUE(trainer.register_worker().ok());
+
+  const std::string response = http_get(server.metrics_port(), "/metrics");
+  ASSERT_NE(response.find("200 OK"), std::string::npos) << response.substr(0, 200);
+  const std::string text = response.substr(response.find("\r\n\r\n") + 4);
+  EXPECT_EQ(sample(text, "toda_experiments{state=\"queued\"}"), 1) << text;
+  EXPECT_EQ(sample(text, "toda_experiments{state=\"evaluate\"}"), 1);  // the one-trainer stage started
+  EXPECT_EQ(sample(text, "toda_workers{role=\"trainer\",state=\"busy\"}"), 1);
+  EXPECT_EQ(sample(text, "toda_workers{role=\"trainer\",state=\"idle\"}"), 0);
+  EXPECT_EQ(sample(text, "toda_rpc_requests_total{code=\"OK\",method=\"SubmitExperiment\"}"), 2);
+  EXPECT_EQ(sample(text, "toda_rpc_requests_total{code=\"NOT_FOUND\",method=\"GetExperiment\"}"), 1);
+  EXPECT_EQ(sample(text, "toda_rpc_duration_seconds_count{method=\"SubmitExperiment\"}"), 2);
+  EXPECT_EQ(sample(text, "toda_rpc_duration_seconds_bucket{method=\"RegisterWorker\",le=\"+Inf\"}"), 1);
+  EXPECT_NE(text.find("# TYPE toda_rpc_duration_seconds histogram"), std::string::npos);
+  EXPECT_NE(text.find("# TYPE toda_rpc_requests_total counter"), std::string::npos);
+  EXPECT_NE(text.find("# TYPE toda_experiments gauge"), std::string::npos);
+  EXPECT_NE(response.find("Content-Type: text/plain; version=0.0.4"), std::string::npos);
+  // Every metric name the coordinator exports carries the toda_ prefix.
+  std::istringstream lines(text);
+  std::string line;
+  int toda_samples = 0;
+  while (std::getline(lines, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    EXPECT_EQ(line.compare(0, 5, "toda_"), 0) << line;
+    ++toda_samples;
+  }
+  EXPECT_GT(toda_samples, 14);
+}
+
+TEST(MetricsEndpoint, AnswersOnlyMetricsAndSurvivesASilentClient) {
+  auto registry = std::make_shared<prometheus::Registry>();
+  prometheus::BuildCounter().Name("toda_test_total").Help("test").Register(*registry).Add({}).Increment(3);
+  MetricsEndpoint endpoint("127.0.0.1", 0, registry);
+  ASSERT_GT(endpoint.port(), 0);
+  EXPECT_NE(http_get(endpoint.port(), "/metrics").find("toda_test_total 3"), std::string::npos);
+  EXPECT_NE(http_get(endpoint.port(), "/metrics?x=1").find("200 OK"), std::string::npos);
+  EXPECT_NE(http_get(endpoint.port(), "/other").find("404"), std::string::npos);
+  EXPECT_NE(http_request(endpoint.port(), "POST /metrics HTTP/1.0\r\n\r\n").find("405"), std::string::npos);
+  // A client that connects and says nothing is dropped; the next scrape works.
+  const int silent = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(static_cast<std::uint16_t>(endpoint.port()));
+  ::inet_pton(AF_INET, "127.0.0.1", &addr.sin_addr);
+  ASSERT_EQ(::connect(silent, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)), 0);
+  EXPECT_NE(http_get(endpoint.port(), "/metrics").find("toda_test_total 3"), std::string::npos);
+  ::close(silent);
+  // A port in use is refused with the address in the message.
+  try {
+    MetricsEndpoint clash("127.0.0.1", endpoint.port(), registry);
+    FAIL() << "bound a port in use";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("127.0.0.1:" + std::to_string(endpoint.port())), std::string::npos);
+  }
+  EXPECT_THROW(MetricsEndpoint("no-such-host.invalid", 0, registry), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace toda::server
