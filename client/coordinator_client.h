@@ -33,8 +33,6 @@ class CoordinatorCallError : public std::runtime_error {
   grpc::StatusCode code_;
 };
 
-// "OK", "NOT_FOUND", ...
-const char* grpc_code_name(grpc::StatusCode code);
 
 // $TODA_COORDINATOR when set and non-empty, else "127.0.0.1:50051".
 std::string default_coordinator_address();

@@ -49,6 +49,10 @@ class RpcHost {
   std::string target_;
 };
 
+// "OK", "NOT_FOUND", ...: the canonical gRPC status code names (metrics
+// labels, error messages on both sides of a call).
+const char* status_code_name(grpc::StatusCode code);
+
 // A channel with toda's message limits, for clients of an RpcHost.
 std::shared_ptr<grpc::Channel> make_channel(const std::string& target,
                                             int max_message_bytes = 64 << 20);

@@ -3,7 +3,6 @@
 add_library(toda_server
   artifact_registry.cpp
   coordinator.cpp
-  coordinator_error.cpp
   coordinator_metrics.cpp
   coordinator_server.cpp
   coordinator_store.cpp

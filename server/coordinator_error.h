@@ -20,7 +20,4 @@ class CoordinatorError : public std::runtime_error {
   grpc::StatusCode code_;
 };
 
-// "OK", "NOT_FOUND", ...: the canonical names, as gRPC documents them.
-const char* status_code_name(grpc::StatusCode code);
-
 }  // namespace toda::server

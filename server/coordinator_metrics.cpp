@@ -7,6 +7,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "proto/rpc_host.h"
 #include "server/coordinator_error.h"
 #include "server/experiment_state.h"
 #include "server/metrics_endpoint.h"
@@ -91,7 +92,7 @@ void CoordinatorMetrics::set_workers(const std::map<std::pair<v1::WorkerRole, v1
 
 void CoordinatorMetrics::observe_rpc(const std::string& method, grpc::StatusCode code, double seconds) {
   rpc_duration_.Add({{"method", method}}, rpc_buckets()).Observe(seconds);
-  rpc_requests_.Add({{"method", method}, {"code", status_code_name(code)}}).Increment();
+  rpc_requests_.Add({{"method", method}, {"code", rpc::status_code_name(code)}}).Increment();
 }
 
 int CoordinatorMetrics::expose(const std::string& host, int port) {
