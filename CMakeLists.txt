@@ -8,6 +8,7 @@
 #   toda_model    model/    toda_augment, LibTorch, CUDA      (no gRPC)
 #   toda_eval     model/eval/ toda_augment                    (metrics: no LibTorch, no gRPC)
 #   toda_server   server/   toda_proto, SQLite, prometheus    (no LibTorch)
+#   toda_stages   worker/stages/ toda_model, toda_eval        (stage logic; no gRPC)
 #   toda_worker   worker/   toda_model, toda_proto, c10d      (trainer + augmenter)
 #   toda_client   client/   toda_proto                        (no LibTorch)
 #

@@ -42,11 +42,12 @@ function(_toda_forbid target)
 endfunction()
 
 function(toda_check_dependency_graph)
-  set(torch toda_torch toda::torch toda_model toda_worker)
+  set(torch toda_torch toda::torch toda_model toda_stages toda_worker)
   set(rpc toda_proto gRPC::grpc++ gRPC::grpc toda_server toda_client)
   # augment/ may parse Protobuf (the Waymo Frame subset) but never speaks gRPC.
   _toda_forbid(toda_augment ${torch} ${rpc})
   _toda_forbid(toda_model ${rpc})
+  _toda_forbid(toda_stages ${rpc})
   _toda_forbid(toda_eval ${torch} ${rpc})
   _toda_forbid(toda_server ${torch})
   _toda_forbid(toda_client ${torch})

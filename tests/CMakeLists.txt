@@ -58,6 +58,14 @@ foreach(_src IN LISTS _toda_model_tests)
   target_compile_definitions(${_name} PRIVATE TODA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   toda_use_torch_pch(${_name})
 endforeach()
+# Stage-logic tests (tests/stages/): toda_stages, with the LibTorch PCH.
+file(GLOB _toda_stages_tests CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/stages/*_test.cpp")
+foreach(_src IN LISTS _toda_stages_tests)
+  get_filename_component(_name "${_src}" NAME_WE)
+  toda_test(${_name} SOURCES "${_src}" LIBS toda_stages)
+  target_compile_definitions(${_name} PRIVATE TODA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  toda_use_torch_pch(${_name})
+endforeach()
 # Client tests (tests/client/): toda_client, no LibTorch. The pipeline's
 # determinism test runs the `toda` binary, so it waits for it.
 file(GLOB _toda_client_tests CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/client/*_test.cpp")
