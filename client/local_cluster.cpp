@@ -7,6 +7,8 @@
 #include <vector>
 
 #include "client/child_process.h"
+#include "client/up_command.h"
+#include "client/with_model/worker_commands.h"
 #include "proto/rpc_host.h"
 #include "server/rendezvous.h"
 #include "worker/cluster_smoke_job.h"
@@ -88,6 +90,11 @@ int run_trainer_process(const TrainerProcessOptions& options) {
     return 4;
   }
   return 0;
+}
+
+void add_cluster_commands(CLI::App& app, int& exit_code) {
+  add_up_command(app, exit_code);
+  add_worker_commands(app, exit_code);
 }
 
 }  // namespace toda::client

@@ -1,6 +1,10 @@
 // The embedded local cluster: an augmenter's data plane served in this
-// process, and one trainer process per rank, on loopback.
+// process, and one trainer process per rank, on loopback (`toda demo`);
+// and the registration of the service's cluster commands (`toda up`,
+// `toda worker trainer|augmenter`).
 #pragma once
+
+#include <CLI/CLI.hpp>
 
 #include <string>
 
@@ -30,5 +34,9 @@ struct TrainerProcessOptions {
 
 // Body of `toda trainer`: runs the smoke job for one rank; 0 on success.
 int run_trainer_process(const TrainerProcessOptions& options);
+
+// Adds `toda up` (client/up_command.h) and `toda worker`
+// (client/with_model/worker_commands.h).
+void add_cluster_commands(CLI::App& app, int& exit_code);
 
 }  // namespace toda::client

@@ -12,6 +12,10 @@
 #include "client/local_cluster.h"
 #include "client/synth_command.h"
 #include "client/viz_command.h"
+#include "client/curve_plot_command.h"
+#include "client/with_model/detect_command.h"
+#include "client/with_model/run_command.h"
+#include "client/with_model/train_command.h"
 
 int main(int argc, char** argv) {
   // Logs go to stderr so that stdout carries only results (e.g. `data info --json`).
@@ -46,6 +50,11 @@ int main(int argc, char** argv) {
   toda::client::add_augment_command(app, exit_code);
   toda::client::add_viz_commands(app, exit_code);
   toda::client::add_control_commands(app, exit_code);
+  toda::client::add_train_command(app, exit_code);
+  toda::client::add_detect_command(app, exit_code);
+  toda::client::add_run_command(app, exit_code);
+  toda::client::add_plot_commands(app, exit_code);
+  toda::client::add_cluster_commands(app, exit_code);
 
   CLI11_PARSE(app, argc, argv);
   try {

@@ -64,16 +64,20 @@ DetectionBatch on_device(const DetectionBatch& batch, const c10::Device& device)
   return to_device(batch, device);
 }
 
-DetectionLoss loss_of(CenterPointImpl& model, const DetectionBatch& batch, bool bf16_autocast) {
+HeadOutput forward_with_autocast(CenterPointImpl& model, const DetectionBatch& input, bool bf16_autocast) {
+  const Bf16Autocast autocast(bf16_autocast, model.device());
+  return model.forward(input);
+}
+
+DetectionLoss loss_against(CenterPointImpl& model, const HeadOutput& output, const DetectionBatch& input) {
   const DetectorConfig& config = model.config();
-  HeadOutput output;
-  {
-    const Bf16Autocast autocast(bf16_autocast, model.device());
-    output = model.forward(batch);
-  }
   const std::vector<TaskTargets> targets = build_center_targets(
-      batch.gt_boxes, model.classes_per_task(), model.head_grid(), config.targets, config.head.with_velocity);
+      input.gt_boxes, model.classes_per_task(), model.head_grid(), config.targets, config.head.with_velocity);
   return detection_loss(output, targets, config.loss);
+}
+
+DetectionLoss loss_of(CenterPointImpl& model, const DetectionBatch& input, bool bf16_autocast) {
+  return loss_against(model, forward_with_autocast(model, input, bf16_autocast), input);
 }
 
 DetectionLoss detached(const DetectionLoss& loss) {
@@ -82,18 +86,41 @@ DetectionLoss detached(const DetectionLoss& loss) {
 
 }  // namespace
 
+StepStart begin_step(CenterPointImpl& model, OneCycleOptimizer& optimizer) {
+  model.train();
+  optimizer.zero_grad();
+  return {optimizer.current_learning_rate(), optimizer.current_beta1()};
+}
+
+HeadOutput forward_head(CenterPointImpl& model, const DetectionBatch& batch, bool bf16_autocast) {
+  return forward_with_autocast(model, on_device(batch, model.device()), bf16_autocast);
+}
+
+DetectionLoss loss_from_head(CenterPointImpl& model, const HeadOutput& output, const DetectionBatch& batch) {
+  return loss_against(model, output, on_device(batch, model.device()));
+}
+
+DetectionLoss compute_loss(CenterPointImpl& model, const DetectionBatch& batch, bool bf16_autocast) {
+  return loss_of(model, on_device(batch, model.device()), bf16_autocast);
+}
+
+TrainStepResult finish_step(OneCycleOptimizer& optimizer, const StepStart& start, const TrainStepOptions& options) {
+  if (options.after_backward) options.after_backward();
+  TrainStepResult result;
+  result.learning_rate = start.learning_rate;
+  result.beta1 = start.beta1;
+  result.grad_norm = clip_grad_norm(optimizer.parameters(), optimizer.config().grad_norm_clip);
+  optimizer.step();
+  return result;
+}
+
 TrainStepResult train_step(CenterPointImpl& model, OneCycleOptimizer& optimizer, const DetectionBatch& batch,
                            const TrainStepOptions& options) {
   const DetectionBatch input = on_device(batch, model.device());
-  model.train();
-  optimizer.zero_grad();
-  TrainStepResult result;
-  result.learning_rate = optimizer.current_learning_rate();
-  result.beta1 = optimizer.current_beta1();
+  const StepStart start = begin_step(model, optimizer);
   const DetectionLoss loss = loss_of(model, input, options.bf16_autocast);
   loss.total.backward();
-  result.grad_norm = clip_grad_norm(optimizer.parameters(), optimizer.config().grad_norm_clip);
-  optimizer.step();
+  TrainStepResult result = finish_step(optimizer, start, options);
   result.loss = detached(loss);
   return result;
 }

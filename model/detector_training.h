@@ -13,10 +13,16 @@
 //  - The batch is copied to the model's device when it is elsewhere.
 //  - No host synchronisation inside train_step beyond the pillar grouping's
 //    (the loss parts come back as device tensors).
+//  - A step is forward -> loss -> backward -> after_backward hook ->
+//    gradient-norm clip -> adam_onecycle step. train_step does all of it;
+//    objectives with extra loss terms build the same step from
+//    begin_step, forward_head / compute_loss / loss_from_head, their own
+//    backward, and finish_step.
 #pragma once
 
 #include <ATen/core/Tensor.h>
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -31,6 +37,10 @@ namespace toda::model {
 
 struct TrainStepOptions {
   bool bf16_autocast = true;  // on CUDA only; ignored on the CPU
+  // Runs after the backward pass and before the gradient-norm clip and the
+  // optimizer step (the distributed trainer waits for its gradient
+  // all-reduce here). Empty: nothing.
+  std::function<void()> after_backward;
 };
 
 struct TrainStepResult {
@@ -44,6 +54,37 @@ struct TrainStepResult {
 // model's parameters; its config's grad_norm_clip is applied.
 TrainStepResult train_step(CenterPointImpl& model, OneCycleOptimizer& optimizer, const DetectionBatch& batch,
                            const TrainStepOptions& options = {});
+
+// The pieces of train_step, for steps with extra loss terms:
+//
+//   StepStart start = begin_step(model, optimizer);   // train mode, zero_grad
+//   DetectionLoss l = compute_loss(model, batch, bf16);
+//   (l.total + extra).backward();
+//   TrainStepResult r = finish_step(optimizer, start, options);  // hook, clip, step
+//
+// begin_step puts the model in training mode, drops every gradient and
+// records the LR and beta1 the step will use.
+struct StepStart {
+  double learning_rate = 0;
+  double beta1 = 0;
+};
+StepStart begin_step(CenterPointImpl& model, OneCycleOptimizer& optimizer);
+
+// The forward pass of `batch` (copied to the model's device when needed)
+// with autograd, under bf16 autocast on CUDA when asked for.
+HeadOutput forward_head(CenterPointImpl& model, const DetectionBatch& batch, bool bf16_autocast = true);
+
+// L_det of a head output against batch.gt_boxes (targets built on the
+// model's device); differentiable in the head output.
+DetectionLoss loss_from_head(CenterPointImpl& model, const HeadOutput& output, const DetectionBatch& batch);
+
+// forward_head + loss_from_head: the training loss of `batch` with autograd.
+DetectionLoss compute_loss(CenterPointImpl& model, const DetectionBatch& batch, bool bf16_autocast = true);
+
+// After the caller's backward: options.after_backward, the gradient-norm
+// clip (the optimizer config's grad_norm_clip) and one optimizer step.
+// The result's loss is left empty (undefined tensors) for the caller.
+TrainStepResult finish_step(OneCycleOptimizer& optimizer, const StepStart& start, const TrainStepOptions& options);
 
 // The loss on `batch` without a step and without gradients, in eval mode
 // (validation loss). Restores the model's modes.

@@ -66,6 +66,15 @@ foreach(_src IN LISTS _toda_stages_tests)
   target_compile_definitions(${_name} PRIVATE TODA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   toda_use_torch_pch(${_name})
 endforeach()
+# Worker tests (tests/worker/): toda_worker (LibTorch, c10d, the data plane)
+# and toda_client (child processes); multi-rank tests start the binary again.
+file(GLOB _toda_worker_tests CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/worker/*_test.cpp")
+foreach(_src IN LISTS _toda_worker_tests)
+  get_filename_component(_name "${_src}" NAME_WE)
+  toda_test(${_name} SOURCES "${_src}" LIBS toda_worker toda_client)
+  target_compile_definitions(${_name} PRIVATE TODA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  toda_use_torch_pch(${_name})
+endforeach()
 # Client tests (tests/client/): toda_client, no LibTorch. The pipeline's
 # determinism test runs the `toda` binary, so it waits for it.
 file(GLOB _toda_client_tests CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/client/*_test.cpp")
@@ -131,3 +140,24 @@ add_test(NAME nuscenes_eval_devkit_check
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/scripts/nuscenes_eval_devkit_check.sh"
           "${CMAKE_BINARY_DIR}/bin/toda" "${CMAKE_SOURCE_DIR}" "${_toda_venv_python}")
 set_tests_properties(nuscenes_eval_devkit_check PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+
+# `toda train` -> `toda detect` -> `toda eval nuscenes|kitti` and `toda plot
+# curve` on tiny generated datasets.
+add_test(NAME detect_eval_check
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/scripts/detect_eval_check.sh"
+          "${CMAKE_BINARY_DIR}/bin/toda" "${CMAKE_SOURCE_DIR}" "${_toda_venv_python}")
+set_tests_properties(detect_eval_check PROPERTIES TIMEOUT 600)
+
+# The service end to end: `toda up` (1 coordinator, 2 Gloo trainers, 2
+# augmenters) takes a tiny experiment through every stage; bit-identical
+# ranks after every step; the model against `toda run`.
+add_test(NAME local_cluster_experiment_check
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/scripts/local_cluster_experiment_check.sh"
+          "${CMAKE_BINARY_DIR}/bin/toda" "${CMAKE_SOURCE_DIR}" "${_toda_venv_python}")
+set_tests_properties(local_cluster_experiment_check PROPERTIES TIMEOUT 600)
+# Debian's prometheus scrapes every process of a `toda up` cluster and
+# promtool checks each /metrics (skips, code 77, without prometheus).
+add_test(NAME prometheus_scrape_check
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/scripts/prometheus_scrape_check.sh"
+          "${CMAKE_BINARY_DIR}/bin/toda" "${CMAKE_SOURCE_DIR}")
+set_tests_properties(prometheus_scrape_check PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77)

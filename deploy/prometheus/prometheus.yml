@@ -1,6 +1,10 @@
 # Prometheus for a toda cluster. As shipped it scrapes a cluster on one
-# machine (`toda up` or processes started by hand on loopback); for several
-# nodes, edit the target files in targets/ (they are re-read on change).
+# machine: `toda up` with its defaults (2 augmenters, 2 trainers) serves
+# /metrics on 9464 (coordinator), 9465-9466 (augmenters) and 9467-9468
+# (trainers), which is what targets/ lists; with other counts the trainers
+# start at 9465 + augmenters. For several nodes, edit the target files in
+# targets/ (they are re-read on change); `toda workers` prints each worker's
+# metrics address.
 # Check with: promtool check config deploy/prometheus/prometheus.yml
 global:
   scrape_interval: 5s

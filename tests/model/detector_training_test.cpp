@@ -160,6 +160,65 @@ TEST(ToBoxes, ConvertsDetectionsWithClassesScoresAndVelocity) {
   EXPECT_THROW(to_boxes({d}, {"car", "pedestrian"}), std::invalid_argument);
 }
 
+TEST(TrainStep, HookRunsAfterBackwardAndBeforeTheClipAndTheStep) {
+  at::manual_seed(0);
+  DetectorConfig config = small_config();
+  config.optimizer.grad_norm_clip = 1e-3;
+  CenterPoint model(config);
+  OneCycleOptimizer optimizer(*model, config.optimizer, 4);
+  const at::Tensor weight_before = optimizer.parameters().front().tensor.detach().clone();
+  int calls = 0;
+  double norm_seen = 0;
+  TrainStepOptions options;
+  options.after_backward = [&] {
+    ++calls;
+    // Gradients exist, are not clipped yet, and the parameters have not moved.
+    double sum = 0;
+    for (const NamedParameter& p : optimizer.parameters()) {
+      ASSERT_TRUE(p.tensor.grad().defined()) << p.name;
+      sum += p.tensor.grad().pow(2).sum().item<double>();
+    }
+    norm_seen = std::sqrt(sum);
+    EXPECT_TRUE(optimizer.parameters().front().tensor.equal(weight_before));
+    EXPECT_EQ(optimizer.schedule_step(), 0);
+    // What an all-reduce would do: change the gradients the clip then sees.
+    for (const NamedParameter& p : optimizer.parameters()) p.tensor.mutable_grad().mul_(2);
+  };
+  const TrainStepResult r = train_step(*model, optimizer, fixed_batch(), options);
+  EXPECT_EQ(calls, 1);
+  EXPECT_GT(norm_seen, 1e-3);
+  EXPECT_NEAR(r.grad_norm.item<double>(), 2 * norm_seen, 1e-4 * norm_seen);  // the clip saw the hook's gradients
+  EXPECT_EQ(optimizer.schedule_step(), 1);
+  EXPECT_FALSE(optimizer.parameters().front().tensor.equal(weight_before));
+}
+
+TEST(TrainStep, ThePiecesMakeTheSameStepBitwise) {
+  const DetectionBatch batch = fixed_batch();
+  at::manual_seed(0);
+  CenterPoint whole(small_config());
+  at::manual_seed(0);
+  CenterPoint pieces(small_config());
+  OneCycleOptimizer whole_opt(*whole, whole->config().optimizer, 4);
+  OneCycleOptimizer pieces_opt(*pieces, pieces->config().optimizer, 4);
+  for (int step = 0; step < 2; ++step) {
+    const TrainStepResult a = train_step(*whole, whole_opt, batch);
+    const StepStart start = begin_step(*pieces, pieces_opt);
+    const HeadOutput head = forward_head(*pieces, batch);
+    const DetectionLoss loss = loss_from_head(*pieces, head, batch);
+    loss.total.backward();
+    const TrainStepResult b = finish_step(pieces_opt, start, {});
+    EXPECT_FALSE(b.loss.total.defined());
+    EXPECT_EQ(a.learning_rate, b.learning_rate);
+    EXPECT_EQ(a.beta1, b.beta1);
+    EXPECT_TRUE(a.grad_norm.equal(b.grad_norm));
+    EXPECT_TRUE(a.loss.total.equal(loss.total.detach()));
+    EXPECT_TRUE(compute_loss(*pieces, batch).total.defined());
+  }
+  for (std::size_t i = 0; i < whole_opt.parameters().size(); ++i)
+    EXPECT_TRUE(whole_opt.parameters()[i].tensor.equal(pieces_opt.parameters()[i].tensor))
+        << whole_opt.parameters()[i].name;
+}
+
 TEST(TrainStepCuda, Bf16StepTrainsAndLeavesAutocastOff) {
   if (!torch::cuda::is_available()) GTEST_SKIP() << "no CUDA device on this machine";
   const DetectionBatch batch = fixed_batch();

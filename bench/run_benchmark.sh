@@ -1,0 +1,111 @@
+#!/usr/bin/env bash
+# The synthetic Waymo -> nuScenes benchmark: generates both domains with
+# `toda synth`, runs every baseline, TODA and the ablations of
+# configs/benchmarks/synthetic_waymo_to_nuscenes_runs.yaml with the same
+# seeds, and prints a table like the paper's Table I (AP, NDS, closed gap per
+# run) with wall times.
+#
+#   bench/run_benchmark.sh [small|full] [--toda BIN] [--data DIR] [--out DIR]
+#                          [--only NAME[,NAME...]] [--fresh]
+#
+# small: 2 CPU cores (39 minutes under a load of 8; bench/RESULTS.md).
+# full: the GPU machine (device cuda). Data go to build-bench/data/<size>
+# (git-ignored; reused when complete), runs to build-bench/runs/<size>/<run>
+# (a finished stage is not run again; --fresh runs everything again), the
+# table to build-bench/runs/<size>/table.md and .json. TODA_BENCH_DIR moves
+# build-bench elsewhere. --only runs just the named runs (the table still
+# lists the others' earlier results).
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+SIZE=small
+TODA="${TODA:-$ROOT/build/bin/toda}"
+DATA=""
+OUT=""
+ONLY=""
+FRESH=()
+while [[ $# -gt 0 ]]; do
+  case "$1" in
+    small|full) SIZE="$1" ;;
+    --toda) TODA="$2"; shift ;;
+    --data) DATA="$2"; shift ;;
+    --out) OUT="$2"; shift ;;
+    --only) ONLY=",$2,"; shift ;;
+    --fresh) FRESH=(--fresh) ;;
+    *) echo "run_benchmark: unknown argument '$1'" >&2; exit 2 ;;
+  esac
+  shift
+done
+BENCH_DIR="${TODA_BENCH_DIR:-$ROOT/build-bench}"  # ignored by git (/build-*/)
+DATA="${DATA:-$BENCH_DIR/data/$SIZE}"
+OUT="${OUT:-$BENCH_DIR/runs/$SIZE}"
+RUNS="$ROOT/configs/benchmarks/synthetic_waymo_to_nuscenes_runs.yaml"
+GENERATOR="$ROOT/configs/benchmarks/synthetic_waymo_to_nuscenes.yaml"
+[[ -x "$TODA" ]] || { echo "run_benchmark: no toda binary at $TODA (build the 'toda' target or pass --toda)" >&2; exit 2; }
+mkdir -p "$DATA" "$OUT"
+THREADS="$(nproc)"
+bench_start=$SECONDS
+
+plan="$("$TODA" run --plan "$RUNS" --size "$SIZE")"
+
+# 1. The two domains: one `toda synth` call per domain with all its splits
+# (the nuScenes tables hold every split), --count the largest split; the
+# runs read each split's own count through `limit`.
+declare -A max_count splits
+limits=()
+while read -r kind domain split count; do
+  [[ "$kind" == frames ]] || continue
+  splits[$domain]="${splits[$domain]:+${splits[$domain]},}$split"
+  (( count > ${max_count[$domain]:-0} )) && max_count[$domain]=$count
+  case "$domain/$split" in
+    source/train) limits+=(--set "?data.source.limit=$count") ;;
+    target/train) limits+=(--set "data.target_train.limit=$count") ;;
+    target/val) limits+=(--set "data.target_val.limit=$count") ;;
+  esac
+done <<<"$plan"
+for domain in "${!splits[@]}"; do
+  stamp="$DATA/.complete_${domain}_${splits[$domain]//,/_}_${max_count[$domain]}"
+  if [[ -f "$stamp" ]]; then
+    echo "[bench] $domain: reusing $DATA/$domain" >&2
+    continue
+  fi
+  start=$SECONDS
+  rm -rf "${DATA:?}/$domain"
+  "$TODA" synth "$GENERATOR" --out "$DATA" --domain "$domain" --split "${splits[$domain]}" \
+    --count "${max_count[$domain]}" --threads "$THREADS" >&2
+  touch "$stamp"
+  echo "[bench] $domain: ${max_count[$domain]} frames per split (${splits[$domain]}) in $((SECONDS - start)) s" >&2
+done
+roots=(--set "?data.source.root=$DATA/source" --set "data.target_train.root=$DATA/target"
+       --set "data.target_val.root=$DATA/target")
+
+# 2. The runs, in plan order.
+results=()
+walls=()
+while read -r kind name config teacher rest; do
+  [[ "$kind" == run ]] || continue
+  [[ -n "$ONLY" && "$ONLY" != *",$name,"* ]] && { [[ -f "$OUT/$name/results.json" ]] && results+=("$OUT/$name/results.json"); continue; }
+  sets=()
+  read -r -a extra <<<"$rest"  # (read does not expand the '?' of "?key=v")
+  for s in "${extra[@]}"; do sets+=(--set "$s"); done
+  if [[ "$teacher" != "-" ]]; then
+    sets+=(--set "stage1.checkpoint=$OUT/$teacher/targetmix/checkpoints/latest.pt")
+  fi
+  start=$SECONDS
+  echo "[bench] $name: $(basename "$config") ${teacher/#-/} ..." >&2
+  if ! "$TODA" run "$config" --out "$OUT/$name" "${roots[@]}" "${limits[@]}" "${sets[@]}" "${FRESH[@]}" \
+      --json >"$OUT/$name.row.json" 2>"$OUT/$name.log"; then
+    echo "[bench] $name FAILED after $((SECONDS - start)) s; log: $OUT/$name.log" >&2
+    tail -5 "$OUT/$name.log" >&2
+    exit 1
+  fi
+  walls+=("$name $((SECONDS - start))")
+  results+=("$OUT/$name/results.json")
+  echo "[bench] $name done in $((SECONDS - start)) s" >&2
+done <<<"$plan"
+
+# 3. The table, closed gaps against this benchmark's source_only and oracle rows.
+"$TODA" run --table "${results[@]}" --source-only source_only --oracle oracle | tee "$OUT/table.md"
+"$TODA" run --table "${results[@]}" --source-only source_only --oracle oracle --json >"$OUT/table.json"
+echo
+echo "wall seconds per run (this invocation): ${walls[*]:-none}"
+echo "benchmark $SIZE: $((SECONDS - bench_start)) s in all; data $DATA, runs $OUT"

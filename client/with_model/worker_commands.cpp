@@ -1,0 +1,77 @@
+#include "client/with_model/worker_commands.h"
+
+#include <signal.h>
+
+#include <atomic>
+#include <memory>
+
+#include "client/coordinator_client.h"
+#include "worker/augment_worker.h"
+#include "worker/trainer_worker.h"
+
+namespace toda::client {
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+
+void on_signal(int) { g_stop.store(true); }
+
+void stop_on_signals() {
+  struct sigaction action {};
+  action.sa_handler = on_signal;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+}
+
+}  // namespace
+
+void add_worker_commands(CLI::App& app, int& exit_code) {
+  auto* worker = app.add_subcommand("worker", "Run a trainer or augmentation worker of the service");
+  worker->require_subcommand(1);
+
+  auto trainer = std::make_shared<worker::TrainerWorkerOptions>();
+  trainer->coordinator = default_coordinator_address();
+  auto bucket_mb = std::make_shared<double>(25.0);
+  auto* t = worker->add_subcommand("trainer", "Train data-parallel ranks of the coordinator's stages");
+  t->add_option("--coordinator", trainer->coordinator, "Coordinator address host:port (default $TODA_COORDINATOR)");
+  t->add_option("--host", trainer->host, "Address other workers reach this one by");
+  t->add_option("--metrics-port", trainer->metrics_port, "Serve /metrics on this port (0: any free port)")
+      ->check(CLI::Range(0, 65535));
+  t->add_option("--config-root", trainer->config_root, "Folder the experiment configs' relative paths resolve in");
+  t->add_option("--cuda-device", trainer->cuda_device, "GPU index for configs with device: cuda")
+      ->check(CLI::Range(0, 63));
+  t->add_flag("--check-parameters", trainer->check_parameters,
+              "Compare every rank's parameter hash with rank 0's after every step");
+  t->add_option("--bucket-mb", *bucket_mb, "Gradient bucket size in MiB")->check(CLI::Range(0.001, 4096.0));
+  t->add_option("--max-assignments", trainer->max_assignments, "Exit after this many assignments (0: never)")
+      ->check(CLI::NonNegativeNumber);
+  t->callback([trainer, bucket_mb, &exit_code] {
+    stop_on_signals();
+    trainer->stop = &g_stop;
+    trainer->buckets.bucket_bytes = static_cast<std::int64_t>(*bucket_mb * (1 << 20));
+    exit_code = worker::run_trainer_worker(*trainer);
+  });
+
+  auto augmenter = std::make_shared<worker::AugmentWorkerOptions>();
+  augmenter->coordinator = default_coordinator_address();
+  auto* a = worker->add_subcommand("augmenter", "Stream augmented training samples to the trainers (CPU only)");
+  a->add_option("--coordinator", augmenter->coordinator, "Coordinator address host:port (default $TODA_COORDINATOR)");
+  a->add_option("--host", augmenter->host, "Address trainers reach this worker by");
+  a->add_option("--data-port", augmenter->data_port, "Port of the data plane (0: any free port)")
+      ->check(CLI::Range(0, 65535));
+  a->add_option("--metrics-port", augmenter->metrics_port, "Serve /metrics on this port (0: any free port)")
+      ->check(CLI::Range(0, 65535));
+  a->add_option("--config-root", augmenter->config_root, "Folder the experiment configs' relative paths resolve in");
+  a->add_option("--threads", augmenter->threads, "Threads building each batch")->check(CLI::Range(1, 256));
+  a->add_option("--max-assignments", augmenter->max_assignments, "Exit after this many assignments (0: never)")
+      ->check(CLI::NonNegativeNumber);
+  a->callback([augmenter, &exit_code] {
+    stop_on_signals();
+    augmenter->stop = &g_stop;
+    exit_code = worker::run_augment_worker(*augmenter);
+  });
+}
+
+}  // namespace toda::client

@@ -1,0 +1,142 @@
+#include "worker/stages/results_table.h"
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include "augment/data/dataset.h"
+#include "model/eval/closed_gap.h"
+
+namespace toda::stages {
+namespace {
+
+nlohmann::ordered_json number_or_null(double v) {
+  return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr);
+}
+
+nlohmann::ordered_json optional_number(const std::optional<double>& v) {
+  return v ? number_or_null(*v) : nlohmann::ordered_json(nullptr);
+}
+
+double read_number(const nlohmann::json& j, const char* key, const std::string& where) {
+  if (!j.contains(key)) throw toda::data::DatasetError(where + ": results row has no '" + key + "'");
+  if (j.at(key).is_null()) return std::nan("");
+  if (!j.at(key).is_number()) throw toda::data::DatasetError(where + ": '" + key + "' must be a number");
+  return j.at(key).get<double>();
+}
+
+std::optional<double> read_optional(const nlohmann::json& j, const char* key, const std::string& where) {
+  if (!j.contains(key) || j.at(key).is_null()) return std::nullopt;
+  if (!j.at(key).is_number()) throw toda::data::DatasetError(where + ": '" + key + "' must be a number or null");
+  return j.at(key).get<double>();
+}
+
+std::string fixed(double v, int digits) {
+  if (!std::isfinite(v)) return "-";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
+std::optional<double> gap(double value, double source_only, double oracle) {
+  if (!(std::isfinite(value) && std::isfinite(source_only) && std::isfinite(oracle)) || !(oracle > source_only)) {
+    return std::nullopt;
+  }
+  return toda::eval::closed_gap(value, source_only, oracle);
+}
+
+}  // namespace
+
+nlohmann::ordered_json to_json(const ResultRow& r) {
+  nlohmann::ordered_json times = nlohmann::ordered_json::array();
+  for (const auto& t : r.stage_seconds) times.push_back({{"stage", t.stage}, {"seconds", t.seconds}});
+  return {{"name", r.name},
+          {"description", r.description},
+          {"label_fraction", r.label_fraction},
+          {"seed", r.seed},
+          {"device", r.device},
+          {"ap", number_or_null(r.ap)},
+          {"nds", number_or_null(r.nds)},
+          {"kitti_ap3d_r40", number_or_null(r.kitti_ap)},
+          {"val_frames", r.val_frames},
+          {"closed_gap_ap", optional_number(r.closed_gap_ap)},
+          {"closed_gap_nds", optional_number(r.closed_gap_nds)},
+          {"stage_seconds", times},
+          {"total_seconds", r.total_seconds},
+          {"checkpoint", r.checkpoint}};
+}
+
+ResultRow row_from_json(const nlohmann::json& j, const std::string& where) {
+  if (!j.is_object()) throw toda::data::DatasetError(where + ": a results row must be a JSON object");
+  ResultRow r;
+  try {
+    r.name = j.at("name").get<std::string>();
+    r.description = j.value("description", "");
+    r.label_fraction = read_number(j, "label_fraction", where);
+    r.seed = j.value("seed", std::uint64_t{0});
+    r.device = j.value("device", "");
+    r.ap = read_number(j, "ap", where);
+    r.nds = read_number(j, "nds", where);
+    r.kitti_ap = read_number(j, "kitti_ap3d_r40", where);
+    r.val_frames = j.value("val_frames", std::size_t{0});
+    r.closed_gap_ap = read_optional(j, "closed_gap_ap", where);
+    r.closed_gap_nds = read_optional(j, "closed_gap_nds", where);
+    if (j.contains("stage_seconds")) {
+      for (const auto& t : j.at("stage_seconds")) {
+        r.stage_seconds.push_back({t.at("stage").get<std::string>(), t.at("seconds").get<double>()});
+      }
+    }
+    r.total_seconds = j.value("total_seconds", 0.0);
+    r.checkpoint = j.value("checkpoint", "");
+  } catch (const nlohmann::json::exception& e) {
+    throw toda::data::DatasetError(where + ": malformed results row: " + e.what());
+  }
+  return r;
+}
+
+ResultRow load_result_row(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw toda::data::DatasetError(path + ": cannot read the results file");
+  nlohmann::json j;
+  try {
+    in >> j;
+  } catch (const nlohmann::json::exception& e) {
+    throw toda::data::DatasetError(path + ": not JSON: " + e.what());
+  }
+  return row_from_json(j, path);
+}
+
+void save_result_row(const std::string& path, const ResultRow& row) {
+  const std::string tmp = path + ".partial";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    out << to_json(row).dump(2) << "\n";
+    if (!out) throw toda::data::DatasetError(path + ": cannot write the results file");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    throw toda::data::DatasetError(path + ": cannot move the results file into place");
+  }
+}
+
+void set_closed_gaps(ResultRow& row, const ResultRow& source_only, const ResultRow& oracle) {
+  row.closed_gap_ap = gap(row.ap, source_only.ap, oracle.ap);
+  row.closed_gap_nds = gap(row.nds, source_only.nds, oracle.nds);
+}
+
+std::string format_results_table(const std::vector<ResultRow>& rows) {
+  std::ostringstream s;
+  s << "| run | labels | AP | NDS | KITTI AP_3D R40 | closed gap AP | closed gap NDS | wall s |\n"
+    << "|---|---|---|---|---|---|---|---|\n";
+  for (const auto& r : rows) {
+    s << "| " << r.name << " | " << fixed(r.label_fraction * 100.0, r.label_fraction * 100 < 1 ? 1 : 0) << "% | "
+      << fixed(r.ap * 100, 1) << " | " << fixed(r.nds * 100, 1) << " | " << fixed(r.kitti_ap * 100, 1) << " | "
+      << (r.closed_gap_ap ? fixed(*r.closed_gap_ap * 100, 1) + "%" : "-") << " | "
+      << (r.closed_gap_nds ? fixed(*r.closed_gap_nds * 100, 1) + "%" : "-") << " | " << fixed(r.total_seconds, 0)
+      << " |\n";
+  }
+  return s.str();
+}
+
+}  // namespace toda::stages

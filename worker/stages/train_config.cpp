@@ -1,0 +1,118 @@
+#include "worker/stages/train_config.h"
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <limits>
+
+#include "augment/data/dataset.h"
+#include "augment/data/synth/yaml_fields.h"
+
+namespace toda::stages {
+
+namespace {
+
+using toda::data::synth::YamlFields;
+
+std::string resolve(const std::string& base_dir, const std::string& path) {
+  if (path.empty()) return path;
+  const std::filesystem::path p(path);
+  if (p.is_absolute() || base_dir.empty()) return path;
+  return (std::filesystem::path(base_dir) / p).lexically_normal().string();
+}
+
+int bounded_int(const YamlFields& f, const std::string& key, std::int64_t fallback, std::int64_t lo,
+                std::int64_t hi = std::numeric_limits<int>::max()) {
+  const std::int64_t v = f.integer(key, fallback);
+  if (v < lo || v > hi)
+    f.fail(key, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + std::to_string(v));
+  return static_cast<int>(v);
+}
+
+bool flag(const YamlFields& f, const std::string& key, bool fallback) {
+  if (!f.has(key)) return fallback;
+  try {
+    return f.node(key).as<bool>();
+  } catch (const YAML::Exception&) {
+    f.fail(key, "expected true or false");
+  }
+}
+
+DatasetSpec dataset_spec(const YamlFields& parent, const std::string& key, const std::string& base_dir) {
+  const YamlFields f = parent.map(key);
+  f.allow_only({"format", "root", "split", "version", "limit"});
+  DatasetSpec spec;
+  try {
+    spec.location.kind = toda::data::parse_dataset_kind(f.text("format"));
+  } catch (const std::invalid_argument&) {
+    f.fail("format", "expected kitti, nuscenes or waymo, got '" + f.text("format") + "'");
+  }
+  spec.location.root = resolve(base_dir, f.text("root"));
+  if (spec.location.root.empty()) f.fail("root", "must not be empty");
+  spec.location.split = f.text("split", "");
+  spec.location.version = f.text("version", "");
+  const std::int64_t limit = f.integer("limit", 0);
+  if (limit < 0) f.fail("limit", "must not be negative");
+  spec.limit = static_cast<std::size_t>(limit);
+  return spec;
+}
+
+}  // namespace
+
+TrainConfig parse_train_config_text(const std::string& yaml_text, const std::string& where,
+                                    const std::string& base_dir) {
+  const YAML::Node root = toda::data::synth::parse_yaml_text(yaml_text, where);
+  const YamlFields f(root, where);
+  f.allow_only({"model", "train", "val", "augment", "min_box_points", "epochs", "batch_size", "lr", "seed", "device",
+                "bf16", "loader_threads", "checkpoint_every_steps", "eval_every_epochs", "eval_batch_size",
+                "output_dir", "progress_every_steps"});
+  TrainConfig c;
+  c.source = where;
+  c.model_config = resolve(base_dir, f.text("model"));
+  c.train = dataset_spec(f, "train", base_dir);
+  if (f.has("val")) c.val = dataset_spec(f, "val", base_dir);
+  c.augment = resolve(base_dir, f.text("augment", ""));
+  c.min_box_points = bounded_int(f, "min_box_points", 1, 0);
+  if (f.has("lr")) {
+    const double lr = f.number("lr");
+    if (!(lr > 0)) f.fail("lr", "must be positive");
+    c.lr = lr;
+  }
+  TrainerOptions& t = c.trainer;
+  t.stage = "train";
+  t.epochs = bounded_int(f, "epochs", 1, 1);
+  t.batch_size = bounded_int(f, "batch_size", 4, 1);
+  const std::int64_t seed = f.integer("seed", 0);
+  if (seed < 0) f.fail("seed", "must not be negative");
+  t.seed = static_cast<std::uint64_t>(seed);
+  t.device = f.text("device", "cpu");
+  if (!(t.device == "cpu" || t.device == "cuda" || t.device.rfind("cuda:", 0) == 0))
+    f.fail("device", "expected cpu, cuda or cuda:N, got '" + t.device + "'");
+  t.bf16 = flag(f, "bf16", true);
+  t.loader_threads = bounded_int(f, "loader_threads", 1, 0, 64);
+  t.checkpoint_every_steps = bounded_int(f, "checkpoint_every_steps", 0, 0);
+  t.eval_every_epochs = bounded_int(f, "eval_every_epochs", 0, 0);
+  t.progress_every_steps = bounded_int(f, "progress_every_steps", 10, 1);
+  c.evaluation.batch_size = bounded_int(f, "eval_batch_size", 4, 1);
+  c.evaluation.bf16_autocast = t.bf16;
+  c.output_dir = resolve(base_dir, f.text("output_dir"));
+  if (c.output_dir.empty()) f.fail("output_dir", "must not be empty");
+  t.checkpoint_dir = checkpoint_dir_of(c);
+  t.log_path = training_log_of(c);
+  return c;
+}
+
+TrainConfig load_train_config(const std::string& yaml_path) {
+  std::ifstream in(yaml_path);
+  if (!in) throw toda::data::DatasetError(yaml_path + ": cannot read the training config");
+  std::ostringstream text;
+  text << in.rdbuf();
+  const std::string base = std::filesystem::path(yaml_path).parent_path().string();
+  return parse_train_config_text(text.str(), yaml_path, base.empty() ? "." : base);
+}
+
+std::string checkpoint_dir_of(const TrainConfig& config) { return config.output_dir + "/checkpoints"; }
+std::string training_log_of(const TrainConfig& config) { return config.output_dir + "/train.jsonl"; }
+std::string metrics_path_of(const TrainConfig& config) { return config.output_dir + "/metrics.json"; }
+
+}  // namespace toda::stages

@@ -1,0 +1,390 @@
+#include "worker/trainer_worker.h"
+
+#include <ATen/ops/empty.h>
+#include <ATen/ops/tensor.h>
+#include <c10/core/GradMode.h>
+#include <spdlog/spdlog.h>
+#include <torch/cuda.h>
+#ifdef TODA_WITH_CUDA
+#include <c10/cuda/CUDACachingAllocator.h>
+#endif
+
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <stdexcept>
+#include <thread>
+
+#include "worker/process_group.h"
+#include "worker/service_stage.h"
+#include "worker/streamed_sample_source.h"
+#include "worker/worker_metrics.h"
+#include "worker/worker_session.h"
+
+namespace toda::worker {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using stages::ExperimentStage;
+
+// The assignment was aborted (coordinator, lost lease or a stop request).
+class Aborted : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+bool stop_requested(const TrainerWorkerOptions& o) { return o.stop && o.stop->load(); }
+
+void copy_file(const std::string& from, const std::string& to) {
+  std::ifstream in(from, std::ios::binary);
+  std::ofstream out(to, std::ios::binary | std::ios::trunc);
+  if (!in || !out) throw std::runtime_error("cannot copy " + from + " to " + to);
+  out << in.rdbuf();
+  if (!out) throw std::runtime_error("copying " + from + " to " + to + " failed");
+}
+
+v1::Artifact artifact(v1::ArtifactKind kind, const std::string& uri, std::int64_t step, bool final) {
+  v1::Artifact a;
+  a.set_kind(kind);
+  a.set_uri(uri);
+  a.set_step(step);
+  a.set_final(final);
+  return a;
+}
+
+double gpu_memory_bytes(const std::string& device) {
+#ifdef TODA_WITH_CUDA
+  if (device.rfind("cuda", 0) == 0 && torch::cuda::is_available()) {
+    const c10::Device d(device);
+    const auto stats = c10::cuda::CUDACachingAllocator::getDeviceStats(d.has_index() ? d.index() : 0);
+    return static_cast<double>(stats.allocated_bytes[0].current);
+  }
+#else
+  (void)device;
+#endif
+  return 0;
+}
+
+// Rank 0's weights and buffers on every rank, so the group starts equal.
+void broadcast_module_state(model::CenterPointImpl& model, ProcessGroup& group) {
+  c10::NoGradGuard no_grad;
+  for (auto& p : model.parameters()) {
+    at::Tensor t = p.detach();
+    group.broadcast({t}, 0);
+  }
+  for (auto& b : model.buffers()) {
+    if (!b.defined() || b.numel() == 0) continue;
+    at::Tensor t = b.detach();
+    group.broadcast({t}, 0);
+  }
+}
+
+// A previous attempt's checkpoint at `step` into `checkpoint_dir`, as the
+// trainer's resume expects it (latest.pt and latest.json).
+void adopt_checkpoint(const v1::Assignment& a, const std::string& checkpoint_dir) {
+  for (const auto& in : a.inputs()) {
+    if (in.kind() != v1::ARTIFACT_KIND_CHECKPOINT || in.stage() != a.stage() || in.step() != a.start_step()) continue;
+    const std::string dir = std::filesystem::path(in.uri()).parent_path().string();
+    std::filesystem::create_directories(checkpoint_dir);
+    copy_file(in.uri(), stages::latest_checkpoint_path(checkpoint_dir));
+    copy_file(dir + "/latest.json", checkpoint_dir + "/latest.json");
+    spdlog::info("trainer: resuming {} at step {} from {}", a.assignment_id(), a.start_step(), in.uri());
+    return;
+  }
+  throw std::runtime_error("assignment starts at step " + std::to_string(a.start_step()) +
+                           " but carries no checkpoint of that step");
+}
+
+struct AssignmentOutcome {
+  std::vector<v1::Artifact> artifacts;
+  std::vector<v1::ResultRow> rows;
+};
+
+class TrainingRun {
+ public:
+  TrainingRun(WorkerSession& session, const v1::Assignment& a, const TrainerWorkerOptions& o, TrainerMetrics& m,
+              const stages::ExperimentConfig& config, ExperimentStage stage)
+      : session_(session), a_(a), o_(o), m_(m), config_(config), stage_(stage) {}
+
+  AssignmentOutcome run() {
+    const bool cuda = config_.device.rfind("cuda", 0) == 0;
+    RendezvousSpec spec;
+    spec.host = a_.rendezvous().host();
+    spec.port = a_.rendezvous().port();
+    spec.prefix = a_.rendezvous().prefix();
+    spec.rank = a_.rank();
+    spec.world_size = a_.world_size();
+    spec.timeout = o_.collective_timeout;
+    group_ = ProcessGroup::join(spec, cuda ? CollectiveBackend::kNccl : CollectiveBackend::kGloo,
+                                cuda ? o_.cuda_device : -1);
+    if (a_.augmenter_endpoints_size() == 0)
+      throw std::invalid_argument("stage " + std::string(stages::to_string(stage_)) +
+                                  ": no augmenters stream to this rank (set service.augmenters >= 1)");
+    const stages::StageTraining& training = stage_training(config_, stage_);
+    StreamedSourceOptions so;
+    so.experiment_id = a_.experiment_id();
+    so.stage = static_cast<int>(a_.stage());
+    for (const auto& e : a_.augmenter_endpoints()) so.endpoints.push_back(e.data_address());
+    so.rank = a_.rank();
+    so.world_size = a_.world_size();
+    so.global_batch = training.batch_size;
+    so.seed = config_.seed;
+    so.epochs = training.epochs;
+    so.start_step = a_.start_step();
+    so.end_step = a_.end_step();
+    samples_ = std::make_unique<StreamedSampleSource>(so);
+
+    const std::string checkpoint_dir = a_.output_dir() + "/checkpoints";
+    stages::StageRuntime rt;
+    rt.rank = a_.rank();
+    rt.world_size = a_.world_size();
+    rt.progress = a_.rank() == 0 ? stages::ProgressStyle::kLines : stages::ProgressStyle::kNone;
+    rt.resume = a_.start_step() > 0;
+    if (rt.resume) adopt_checkpoint(a_, checkpoint_dir);
+    rt.hooks.after_backward = [this] {
+      if (buckets_) buckets_->wait();
+    };
+    rt.on_step = [this](const stages::StepProgress& p) { on_step(p); };
+    if (o_.check_parameters) {
+      hashes_.open(a_.output_dir() + "/parameter_hashes_rank" + std::to_string(a_.rank()) + ".jsonl",
+                   std::ios::trunc);
+    }
+    last_step_ = Clock::now();
+    const StageInputs inputs = stage_inputs(a_);
+    const stages::TrainedStage out =
+        train_stage(config_, stage_, *samples_, inputs, checkpoint_dir, rt, [this](model::CenterPointImpl& model) {
+          broadcast_module_state(model, *group_);
+          params_ = model.parameters();
+          buckets_ = std::make_unique<GradientBuckets>(params_, *group_, o_.buckets);
+          spdlog::info("trainer: {} gradient bucket(s) over {} parameters", buckets_->layout().size(), params_.size());
+        });
+    {  // what the GPU machine's numbers in bench/RESULTS.md come from
+      const StreamStats st = samples_->stats();
+      const double wall = out.summary.wall_seconds > 0 ? out.summary.wall_seconds : 1e-9;
+      spdlog::info(
+          "trainer: rank {} {}: {} steps in {:.1f} s; stream {:.2f} MB/s, {:.2f} batches/s; data wait {:.1f} s "
+          "({:.1f} % of the wall time); exposed all-reduce {:.2f} s ({:.1f} %)",
+          a_.rank(), stages::to_string(stage_), out.summary.steps_done - out.summary.resumed_from_step, wall,
+          static_cast<double>(st.bytes) / 1e6 / wall, static_cast<double>(st.batches) / wall, st.wait_seconds,
+          100.0 * st.wait_seconds / wall, allreduce_total_, 100.0 * allreduce_total_ / wall);
+    }
+    buckets_.reset();
+    samples_->stop();
+    group_->barrier();
+    AssignmentOutcome outcome;
+    if (a_.rank() == 0)
+      outcome.artifacts.push_back(artifact(v1::ARTIFACT_KIND_CHECKPOINT, out.checkpoint, out.summary.steps_done, true));
+    flush_report(last_progress_, true);
+    return outcome;
+  }
+
+ private:
+  void on_step(const stages::StepProgress& p) {
+    const auto now = Clock::now();
+    m_.step_seconds.Observe(std::chrono::duration<double>(now - last_step_).count());
+    last_step_ = now;
+    m_.loss.Set(p.loss.total);
+    m_.step.Set(static_cast<double>(p.step));
+    m_.samples.Increment(static_cast<double>(p.loss.samples));
+    const StreamStats stream = samples_->stats();
+    m_.data_wait_seconds.Increment(stream.wait_seconds - last_wait_);
+    last_wait_ = stream.wait_seconds;
+    if (buckets_) {
+      m_.allreduce_seconds.Increment(buckets_->last_step().wait_seconds);
+      allreduce_total_ += buckets_->last_step().wait_seconds;
+    }
+    m_.gpu_memory_bytes.Set(gpu_memory_bytes(config_.device));
+    if (o_.check_parameters) check_parameters(p.step);
+    if (a_.rank() == 0 && config_.checkpoint_every_steps > 0 && p.step > 1 &&
+        (p.step - 1) % config_.checkpoint_every_steps == 0) {
+      const std::string path = stages::checkpoint_path(a_.output_dir() + "/checkpoints", p.step - 1);
+      if (std::ifstream(path).good()) pending_.push_back(artifact(v1::ARTIFACT_KIND_CHECKPOINT, path, p.step - 1, false));
+    }
+    last_progress_ = p;
+    if (stop_requested(o_)) throw Aborted("the worker is stopping");
+    if (session_.aborted(a_.assignment_id())) throw Aborted("assignment aborted by the coordinator");
+    flush_report(p, p.step == p.total_steps);
+  }
+
+  void flush_report(const stages::StepProgress& p, bool force) {
+    const auto now = Clock::now();
+    if (!force && now - last_report_ < o_.report_interval) return;
+    last_report_ = now;
+    v1::StageProgress progress;
+    progress.set_stage(a_.stage());
+    progress.set_generation(a_.generation());
+    progress.set_epoch(static_cast<int>(p.epoch));
+    progress.set_total_epochs(p.epochs);
+    progress.set_step(p.step);
+    progress.set_total_steps(p.total_steps);
+    progress.set_loss(p.loss.total);
+    progress.set_samples_per_second(p.samples_per_second * a_.world_size());
+    progress.set_eta_seconds(p.step > 0 ? p.eta_seconds : -1);
+    std::map<std::string, double> metrics{{"loss", p.loss.total},
+                                          {"learning_rate", p.loss.learning_rate},
+                                          {"grad_norm", p.loss.grad_norm},
+                                          {"data_wait_seconds", last_wait_},
+                                          {"allreduce_seconds", allreduce_total_},
+                                          {"elapsed_seconds", p.elapsed_seconds}};
+    for (const auto& part : p.loss.parts) metrics["loss_" + part.name] = part.value;
+    const bool go_on = session_.report_progress(a_.assignment_id(), progress, metrics, pending_);
+    pending_.clear();
+    if (!go_on && p.step < p.total_steps) throw Aborted("assignment aborted by the coordinator");
+  }
+
+  // Every rank's parameters must hash like rank 0's, after every step.
+  void check_parameters(std::int64_t step) {
+    const std::uint64_t mine = parameter_hash(params_);
+    const at::Device device = params_.empty() ? at::Device(at::kCPU) : params_.front().device();
+    at::Tensor reference = at::tensor({static_cast<std::int64_t>(mine)}, at::kLong).to(device);
+    group_->broadcast({reference}, 0);
+    const auto theirs = static_cast<std::uint64_t>(reference.cpu().item<std::int64_t>());
+    at::Tensor mismatches = at::tensor({static_cast<std::int64_t>(mine != theirs)}, at::kLong).to(device);
+    group_->all_reduce_sum({mismatches});
+    const std::int64_t diverged = mismatches.cpu().item<std::int64_t>();
+    char hex[17];
+    std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(mine));
+    hashes_ << "{\"step\": " << step << ", \"rank\": " << a_.rank() << ", \"hash\": \"" << hex << "\"}\n";
+    hashes_.flush();
+    if (diverged > 0)
+      throw std::runtime_error("parameters diverged across ranks after step " + std::to_string(step) + " (" +
+                               std::to_string(diverged) + " rank(s) differ from rank 0)");
+  }
+
+  WorkerSession& session_;
+  const v1::Assignment& a_;
+  const TrainerWorkerOptions& o_;
+  TrainerMetrics& m_;
+  const stages::ExperimentConfig& config_;
+  ExperimentStage stage_;
+  std::unique_ptr<ProcessGroup> group_;
+  std::unique_ptr<StreamedSampleSource> samples_;
+  std::unique_ptr<GradientBuckets> buckets_;
+  std::vector<at::Tensor> params_;
+  std::ofstream hashes_;
+  std::vector<v1::Artifact> pending_;
+  stages::StepProgress last_progress_;
+  Clock::time_point last_step_;
+  Clock::time_point last_report_{};
+  double last_wait_ = 0;
+  double allreduce_total_ = 0;
+};
+
+AssignmentOutcome run_stage(WorkerSession& session, const v1::Assignment& a, const TrainerWorkerOptions& o,
+                            TrainerMetrics& m, const stages::ExperimentConfig& config, ExperimentStage stage) {
+  std::filesystem::create_directories(a.output_dir());
+  AssignmentOutcome outcome;
+  if (stage == ExperimentStage::kTargetMix || stage == ExperimentStage::kAdvMix)
+    return TrainingRun(session, a, o, m, config, stage).run();
+  if (a.rank() != 0) return outcome;  // one rank labels and evaluates
+  const StageInputs inputs = stage_inputs(a);
+  stages::ExperimentData data = stages::load_experiment_data(config, trainer_data_needs(config, stage, 0));
+  if (stage == ExperimentStage::kPseudoLabel) {
+    if (inputs.teacher_checkpoint.empty())
+      throw std::invalid_argument("pseudo_label: the assignment carries no stage-1 checkpoint");
+    const std::string path = a.output_dir() + "/pseudo_labels.todapl";
+    const auto summary = stages::run_pseudo_label_stage(config, data, inputs.teacher_checkpoint, path);
+    spdlog::info("trainer: {} pseudo-boxes on {} scans (mean score {:.3f})", summary.boxes, summary.frames,
+                 summary.mean_score);
+    outcome.artifacts.push_back(artifact(v1::ARTIFACT_KIND_PSEUDO_LABELS, path, 0, true));
+  } else {
+    const std::string checkpoint = inputs.evaluated_checkpoint();
+    if (checkpoint.empty()) throw std::invalid_argument("evaluate: the assignment carries no trained checkpoint");
+    const std::string metrics_path = a.output_dir() + "/metrics.json";
+    const auto evaluation = stages::run_evaluation_stage(config, data, checkpoint, metrics_path);
+    spdlog::info("trainer: {} on {} frames: mAP {:.4f} NDS {:.4f}", checkpoint, evaluation.num_frames,
+                 evaluation.mean_ap, evaluation.nd_score);
+    outcome.artifacts.push_back(artifact(v1::ARTIFACT_KIND_RESULTS, metrics_path, 0, true));
+    outcome.rows = result_rows(config, evaluation);
+  }
+  return outcome;
+}
+
+void run_assignment(WorkerSession& session, const v1::Assignment& a, const TrainerWorkerOptions& o,
+                    TrainerMetrics& m) {
+  spdlog::info("trainer: assignment {} (rank {} of {})", a.assignment_id(), a.rank(), a.world_size());
+  const auto start = Clock::now();
+  stages::ExperimentConfig config;
+  ExperimentStage stage = ExperimentStage::kTargetMix;
+  try {  // a config the stage logic rejects fails the experiment at once: a retry would read it the same way
+    config = assignment_config(a, o.config_root);
+    stage = experiment_stage(a.stage());
+  } catch (const std::exception& e) {
+    spdlog::error("trainer: {} failed: {}", a.assignment_id(), e.what());
+    session.complete(a.assignment_id(), false, e.what(), false);
+    return;
+  }
+  try {
+    if (config.device == "cuda") config.device = "cuda:" + std::to_string(o.cuda_device);
+    const AssignmentOutcome outcome = run_stage(session, a, o, m, config, stage);
+    const bool accepted = session.complete(a.assignment_id(), true, "", true, outcome.artifacts, outcome.rows);
+    spdlog::info("trainer: {} done in {:.1f} s{}", a.assignment_id(),
+                 std::chrono::duration<double>(Clock::now() - start).count(), accepted ? "" : " (not accepted)");
+  } catch (const Aborted& e) {
+    spdlog::warn("trainer: {} stopped: {}", a.assignment_id(), e.what());
+    session.complete(a.assignment_id(), false, e.what(), true);
+  } catch (const std::invalid_argument& e) {  // the config or the assignment: a retry would fail the same way
+    spdlog::error("trainer: {} failed: {}", a.assignment_id(), e.what());
+    session.complete(a.assignment_id(), false, e.what(), false);
+  } catch (const std::exception& e) {
+    spdlog::error("trainer: {} failed: {}", a.assignment_id(), e.what());
+    session.complete(a.assignment_id(), false, e.what(), true);
+  }
+}
+
+}  // namespace
+
+std::uint64_t parameter_hash(const std::vector<at::Tensor>& tensors) {
+  std::uint64_t h = 1469598103934665603ULL;
+  for (const auto& t : tensors) {
+    const at::Tensor c = t.detach().cpu().contiguous();
+    const auto* bytes = static_cast<const unsigned char*>(c.data_ptr());
+    const std::size_t n = static_cast<std::size_t>(c.numel()) * c.element_size();
+    for (std::size_t i = 0; i < n; ++i) {
+      h ^= bytes[i];
+      h *= 1099511628211ULL;
+    }
+  }
+  return h;
+}
+
+int run_trainer_worker(const TrainerWorkerOptions& o) {
+  TrainerMetrics metrics;
+  WorkerRegistration registration;
+  registration.role = v1::WORKER_ROLE_TRAINER;
+  registration.host = o.host;
+  registration.resources.set_gpus(torch::cuda::is_available() ? 1 : 0);
+  registration.resources.set_cpus(static_cast<int>(std::thread::hardware_concurrency()));
+  if (o.metrics_port >= 0) {
+    const int port = metrics.exported.expose(o.host, o.metrics_port);
+    registration.metrics_address = o.host + ":" + std::to_string(port);
+    spdlog::info("trainer: metrics on http://{}/metrics", registration.metrics_address);
+  }
+  std::unique_ptr<WorkerSession> session;
+  try {
+    session = std::make_unique<WorkerSession>(o.coordinator, registration);
+  } catch (const std::exception& e) {
+    spdlog::error("trainer: {}", e.what());
+    return 1;
+  }
+  int done = 0;
+  while (!stop_requested(o)) {
+    std::optional<v1::Assignment> assignment;
+    try {
+      if (session->lease_lost()) session->register_again();
+      assignment = session->next_assignment(std::chrono::milliseconds(1000));
+    } catch (const std::exception& e) {
+      spdlog::warn("trainer: {}", e.what());
+      std::this_thread::sleep_for(std::chrono::milliseconds(500));
+      continue;
+    }
+    if (!assignment) continue;
+    run_assignment(*session, *assignment, o, metrics);
+    if (o.max_assignments > 0 && ++done >= o.max_assignments) break;
+  }
+  session->stop();
+  return 0;
+}
+
+}  // namespace toda::worker

@@ -1,0 +1,212 @@
+#include "worker/worker_session.h"
+
+#include <spdlog/spdlog.h>
+
+#include <stdexcept>
+
+#include "proto/rpc_host.h"
+
+namespace toda::worker {
+
+namespace {
+
+constexpr std::chrono::milliseconds kCallDeadline{15000};
+
+bool lease_error(const grpc::Status& status) {
+  return status.error_code() == grpc::StatusCode::FAILED_PRECONDITION ||
+         status.error_code() == grpc::StatusCode::NOT_FOUND;
+}
+
+std::string describe(const grpc::Status& status) {
+  return std::to_string(static_cast<int>(status.error_code())) + " " + status.error_message();
+}
+
+}  // namespace
+
+WorkerSession::WorkerSession(const std::string& target, WorkerRegistration registration,
+                             std::chrono::milliseconds connect_timeout)
+    : target_(target), registration_(std::move(registration)) {
+  if (registration_.role == v1::WORKER_ROLE_UNSPECIFIED)
+    throw std::invalid_argument("worker session: role must be trainer or augmenter");
+  channel_ = rpc::make_channel(target_);
+  if (!channel_->WaitForConnected(std::chrono::system_clock::now() + connect_timeout))
+    throw std::runtime_error("cannot reach the coordinator at " + target_ + " (waited " +
+                             std::to_string(connect_timeout.count()) + " ms)");
+  stub_ = v1::Workers::NewStub(channel_);
+  register_worker();
+  heartbeat_ = std::thread([this] { heartbeat_loop(); });
+}
+
+WorkerSession::~WorkerSession() { stop(); }
+
+std::unique_ptr<grpc::ClientContext> WorkerSession::context(std::chrono::milliseconds deadline) const {
+  auto ctx = std::make_unique<grpc::ClientContext>();
+  ctx->set_deadline(std::chrono::system_clock::now() + deadline);
+  return ctx;
+}
+
+void WorkerSession::register_worker() {
+  v1::RegisterWorkerRequest request;
+  request.set_role(registration_.role);
+  request.set_host(registration_.host);
+  *request.mutable_resources() = registration_.resources;
+  request.set_data_address(registration_.data_address);
+  request.set_metrics_address(registration_.metrics_address);
+  request.set_store_port(registration_.store_port);
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    request.set_worker_id(worker_id_);
+  }
+  v1::RegisterWorkerResponse response;
+  const grpc::Status status = stub_->RegisterWorker(context(kCallDeadline).get(), request, &response);
+  if (!status.ok())
+    throw std::runtime_error("coordinator at " + target_ + " refused the registration: " + describe(status));
+  std::lock_guard<std::mutex> lock(mutex_);
+  worker_id_ = response.worker_id();
+  generation_ = response.generation();
+  if (response.heartbeat_interval_ms() > 0)
+    heartbeat_interval_ = std::chrono::milliseconds(response.heartbeat_interval_ms());
+  lease_lost_ = false;
+  spdlog::info("worker: registered as {} (generation {}, heartbeat every {} ms)", worker_id_, generation_,
+               heartbeat_interval_.count());
+}
+
+void WorkerSession::register_again() { register_worker(); }
+
+std::string WorkerSession::worker_id() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return worker_id_;
+}
+
+std::int64_t WorkerSession::generation() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return generation_;
+}
+
+void WorkerSession::lose_lease(const std::string& why) {
+  if (!lease_lost_.exchange(true)) spdlog::warn("worker: lease lost ({}); aborting its assignments", why);
+}
+
+void WorkerSession::heartbeat_loop() {
+  std::unique_lock<std::mutex> lock(mutex_);
+  while (!stopping_) {
+    wake_.wait_for(lock, heartbeat_interval_, [this] { return stopping_; });
+    if (stopping_) break;
+    if (lease_lost_) continue;  // nothing to renew until register_again()
+    v1::HeartbeatRequest request;
+    request.set_worker_id(worker_id_);
+    request.set_generation(generation_);
+    lock.unlock();
+    v1::HeartbeatResponse response;
+    const grpc::Status status = stub_->Heartbeat(context(kCallDeadline).get(), request, &response);
+    lock.lock();
+    if (status.ok()) {
+      for (const auto& id : response.abort_assignment_ids()) {
+        if (aborted_.insert(id).second) spdlog::warn("worker: coordinator aborted assignment {}", id);
+      }
+    } else if (lease_error(status)) {
+      lock.unlock();
+      lose_lease("heartbeat: " + describe(status));
+      lock.lock();
+    } else {
+      spdlog::warn("worker: heartbeat failed: {}", describe(status));
+    }
+  }
+}
+
+std::optional<v1::Assignment> WorkerSession::next_assignment(std::chrono::milliseconds wait) {
+  v1::GetAssignmentRequest request;
+  request.set_worker_id(worker_id());
+  request.set_generation(generation());
+  request.set_wait_ms(wait.count());
+  v1::GetAssignmentResponse response;
+  const grpc::Status status = stub_->GetAssignment(context(wait + kCallDeadline).get(), request, &response);
+  if (lease_error(status)) {
+    lose_lease("GetAssignment: " + describe(status));
+    throw std::runtime_error("worker: lease lost: " + describe(status));
+  }
+  if (!status.ok()) {
+    spdlog::warn("worker: GetAssignment failed: {}", describe(status));
+    return std::nullopt;
+  }
+  if (!response.has_assignment()) return std::nullopt;
+  return response.assignment();
+}
+
+bool WorkerSession::aborted(const std::string& assignment_id) const {
+  if (lease_lost_) return true;
+  std::lock_guard<std::mutex> lock(mutex_);
+  return aborted_.count(assignment_id) > 0;
+}
+
+bool WorkerSession::report_progress(const std::string& assignment_id, const v1::StageProgress& progress,
+                                    const std::map<std::string, double>& metrics,
+                                    const std::vector<v1::Artifact>& artifacts) {
+  if (aborted(assignment_id)) return false;
+  v1::ReportProgressRequest request;
+  request.set_worker_id(worker_id());
+  request.set_generation(generation());
+  request.set_assignment_id(assignment_id);
+  *request.mutable_progress() = progress;
+  for (const auto& [name, value] : metrics) (*request.mutable_metrics())[name] = value;
+  for (const auto& a : artifacts) *request.add_artifacts() = a;
+  v1::ReportProgressResponse response;
+  const grpc::Status status = stub_->ReportProgress(context(kCallDeadline).get(), request, &response);
+  if (lease_error(status)) {
+    lose_lease("ReportProgress: " + describe(status));
+    return false;
+  }
+  if (!status.ok()) {
+    spdlog::warn("worker: ReportProgress failed: {}", describe(status));
+    return true;  // transient: keep going, the heartbeat decides about the lease
+  }
+  if (response.abort()) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    aborted_.insert(assignment_id);
+    return false;
+  }
+  return true;
+}
+
+bool WorkerSession::complete(const std::string& assignment_id, bool success, const std::string& error,
+                             bool retryable, const std::vector<v1::Artifact>& artifacts,
+                             const std::vector<v1::ResultRow>& results) {
+  if (lease_lost_) return false;
+  v1::CompleteAssignmentRequest request;
+  request.set_worker_id(worker_id());
+  request.set_generation(generation());
+  request.set_assignment_id(assignment_id);
+  request.set_success(success);
+  request.set_error(error);
+  request.set_retryable(retryable);
+  for (const auto& a : artifacts) *request.add_artifacts() = a;
+  for (const auto& r : results) *request.add_results() = r;
+  v1::CompleteAssignmentResponse response;
+  const grpc::Status status = stub_->CompleteAssignment(context(kCallDeadline).get(), request, &response);
+  if (!status.ok()) {
+    if (lease_error(status)) lose_lease("CompleteAssignment: " + describe(status));
+    spdlog::warn("worker: CompleteAssignment({}) failed: {}", assignment_id, describe(status));
+    return false;
+  }
+  return response.accepted();
+}
+
+void WorkerSession::stop() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (stopping_) return;
+    stopping_ = true;
+  }
+  wake_.notify_all();
+  if (heartbeat_.joinable()) heartbeat_.join();
+  if (lease_lost_) return;
+  v1::DeregisterWorkerRequest request;
+  request.set_worker_id(worker_id());
+  request.set_generation(generation());
+  v1::DeregisterWorkerResponse response;
+  const grpc::Status status =
+      stub_->DeregisterWorker(context(std::chrono::milliseconds(3000)).get(), request, &response);
+  if (!status.ok()) spdlog::warn("worker: deregistration failed: {}", describe(status));
+}
+
+}  // namespace toda::worker

@@ -1,0 +1,105 @@
+// WorkerSession: a trainer's or augmenter's membership in the coordinator's
+// worker registry (toda.v1.Workers): registration, the heartbeat thread that
+// keeps the lease alive, the assignment long poll, progress reports and
+// completion.
+//
+// Guarantees:
+// - The heartbeat thread runs from construction until stop() (or the
+//   destructor), at the interval the coordinator asked for; stop() wakes it
+//   at once and joins it.
+// - An assignment is aborted (aborted(id) turns true, for good) when a
+//   heartbeat or progress response says so, or when the coordinator answers
+//   FAILED_PRECONDITION / NOT_FOUND (a wrong generation or a lost lease):
+//   then every assignment of this session is aborted and lease_lost() is
+//   true until register_again() succeeds.
+// - Calls have deadlines; an unreachable coordinator at construction throws
+//   std::runtime_error naming the address.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <set>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "toda/v1/workers.grpc.pb.h"
+
+namespace toda::worker {
+
+struct WorkerRegistration {
+  v1::WorkerRole role = v1::WORKER_ROLE_UNSPECIFIED;
+  std::string host = "127.0.0.1";  // address peers reach this worker by
+  v1::Resources resources;
+  std::string data_address;     // augmenters: "host:port" of their DataPlane service
+  std::string metrics_address;  // "host:port" of /metrics, optional
+  int store_port = 0;           // trainers: TCPStore port when rank 0 (0: coordinator picks)
+};
+
+class WorkerSession {
+ public:
+  // Registers with the coordinator at `target` ("host:port") and starts the
+  // heartbeat thread. Throws std::runtime_error when the coordinator cannot
+  // be reached within `connect_timeout` or refuses the registration.
+  WorkerSession(const std::string& target, WorkerRegistration registration,
+                std::chrono::milliseconds connect_timeout = std::chrono::milliseconds(10000));
+  ~WorkerSession();
+  WorkerSession(const WorkerSession&) = delete;
+  WorkerSession& operator=(const WorkerSession&) = delete;
+
+  std::string worker_id() const;
+  std::int64_t generation() const;
+
+  // Long-polls for an assignment for at most `wait` (capped by the
+  // coordinator at 60 s); nullopt when none came. Throws on a lost lease
+  // (std::runtime_error; call register_again()).
+  std::optional<v1::Assignment> next_assignment(std::chrono::milliseconds wait);
+
+  // Sends progress (and metrics, and artifacts written so far). Returns false
+  // when the assignment is aborted (by the response or earlier).
+  bool report_progress(const std::string& assignment_id, const v1::StageProgress& progress,
+                       const std::map<std::string, double>& metrics = {},
+                       const std::vector<v1::Artifact>& artifacts = {});
+
+  // Ends an assignment. Returns the coordinator's `accepted`; false also when
+  // the call failed (the lease was lost: the outcome is void anyway).
+  bool complete(const std::string& assignment_id, bool success, const std::string& error, bool retryable,
+                const std::vector<v1::Artifact>& artifacts = {}, const std::vector<v1::ResultRow>& results = {});
+
+  bool aborted(const std::string& assignment_id) const;
+  bool lease_lost() const { return lease_lost_.load(); }
+  // Re-registers under the same worker id (generation + 1).
+  void register_again();
+
+  // Stops heartbeating and deregisters (best effort). Idempotent.
+  void stop();
+
+ private:
+  void register_worker();
+  void heartbeat_loop();
+  void lose_lease(const std::string& why);
+  std::unique_ptr<grpc::ClientContext> context(std::chrono::milliseconds deadline) const;
+
+  std::string target_;
+  WorkerRegistration registration_;
+  std::shared_ptr<grpc::Channel> channel_;
+  std::unique_ptr<v1::Workers::Stub> stub_;
+
+  mutable std::mutex mutex_;
+  std::string worker_id_;
+  std::int64_t generation_ = 0;
+  std::chrono::milliseconds heartbeat_interval_{2000};
+  std::set<std::string> aborted_;
+  std::atomic<bool> lease_lost_{false};
+
+  std::condition_variable wake_;
+  bool stopping_ = false;
+  std::thread heartbeat_;
+};
+
+}  // namespace toda::worker
