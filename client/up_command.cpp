@@ -136,6 +136,7 @@ int run_up(const UpOptions& o) {
                                   config_root};
     if (w.metrics_port >= 0) argv.insert(argv.end(), {"--metrics-port", std::to_string(w.metrics_port)});
     if (o.check_parameters) argv.push_back("--check-parameters");
+    argv.insert(argv.end(), {"--cuda-device", std::to_string(i)});  // one GPU per trainer (configs with device: cuda)
     w.process = std::make_unique<ChildProcess>(argv);
     workers.push_back(std::move(w));
   }
@@ -147,6 +148,7 @@ int run_up(const UpOptions& o) {
 
   int exit_code = 0;
   std::string experiment;
+  std::thread watcher;  // follows the experiment's events (joined after the coordinator stops at the latest)
   try {
     CoordinatorClientOptions cc;
     cc.target = coordinator.target();
@@ -158,8 +160,36 @@ int run_up(const UpOptions& o) {
       experiment = client.submit(request).experiment().id();
       std::cout << "submitted " << o.submit << " as " << experiment << std::endl;
     }
+    // The watch stream prints every state change and progress report (a
+    // poll would miss a stage shorter than its period); the loop below only
+    // watches the processes, the deadline and the final state.
+    if (!experiment.empty()) {
+      watcher = std::thread([cc, experiment] {
+        try {
+          CoordinatorClient watch_client(cc);
+          watch_client.watch(experiment, [&](const v1::ExperimentEvent& ev) {
+            std::ostringstream line;
+            if (ev.has_snapshot()) {
+              line << experiment << " " << v1::ExperimentState_Name(ev.snapshot().state());
+            } else if (ev.has_state_change()) {
+              line << experiment << " " << v1::ExperimentState_Name(ev.state_change().to_state());
+            } else if (ev.has_progress()) {
+              line << experiment << " " << v1::Stage_Name(ev.progress().stage()) << " step " << ev.progress().step()
+                   << "/" << ev.progress().total_steps() << " loss " << ev.progress().loss();
+            } else {
+              return;
+            }
+            std::cout << line.str() << std::endl;
+          });
+        } catch (const std::exception& e) {
+          spdlog::warn("up: the watch of {} ended: {}", experiment, e.what());
+        }
+      });
+    }
+    const auto join_watcher = [&watcher] {
+      if (watcher.joinable()) watcher.join();
+    };
     const auto started = Clock::now();
-    std::string last_line;
     while (!g_stop.load()) {
       for (auto& w : workers) {
         if (w.ended) continue;
@@ -172,16 +202,8 @@ int run_up(const UpOptions& o) {
       if (exit_code != 0) break;
       if (!experiment.empty()) {
         const v1::Experiment e = client.get(experiment);
-        std::ostringstream line;
-        line << experiment << " " << v1::ExperimentState_Name(e.state());
-        if (e.has_progress() && !final_state(e.state()))
-          line << " step " << e.progress().step() << "/" << e.progress().total_steps() << " loss "
-               << e.progress().loss();
-        if (line.str() != last_line) {
-          std::cout << line.str() << std::endl;
-          last_line = line.str();
-        }
         if (final_state(e.state())) {
+          join_watcher();  // the stream ends with the final state change
           if (e.state() != v1::EXPERIMENT_STATE_SUCCEEDED) {
             std::cout << "error: " << e.error() << std::endl;
             exit_code = 1;
@@ -207,7 +229,8 @@ int run_up(const UpOptions& o) {
   }
   if (g_stop.load()) spdlog::info("up: stopping (signal)");
   stop_workers(workers, std::chrono::seconds(o.grace_s));
-  coordinator.shutdown();
+  coordinator.shutdown();  // ends a watch stream that is still open
+  if (watcher.joinable()) watcher.join();
   if (temporary) {
     const std::string command = "rm -rf '" + dir + "'";
     if (std::system(command.c_str()) != 0) spdlog::warn("up: could not remove {}", dir);

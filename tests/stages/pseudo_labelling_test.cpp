@@ -76,7 +76,11 @@ TEST_F(PseudoLabelling, ScansWithoutBoxesGiveTheSameRecords) {
   const auto without = pseudo_label_frames(*model, unlabelled);
   for (std::size_t i = 0; i < frames.size(); ++i) {
     ASSERT_EQ(with_gt[i].boxes.size(), without[i].boxes.size());
-    EXPECT_TRUE(with_gt[i].gradient == without[i].gradient);
+    // Equal up to the CPU's multi-threaded scatter reductions, whose order is
+    // not fixed; using the GT instead would move it by far more (previous test).
+    const at::Tensor a = as_tensor(with_gt[i].gradient), b = as_tensor(without[i].gradient);
+    ASSERT_EQ(a.sizes(), b.sizes());
+    EXPECT_TRUE(at::allclose(a, b, 1e-5, 1e-8)) << "frame " << frames[i].frame_id;
   }
 }
 
