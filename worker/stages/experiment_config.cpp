@@ -91,26 +91,10 @@ void apply_override(YAML::Node& root, std::string override_text, const std::stri
   path.back()[parts.back()] = value;
 }
 
-int bounded_int(const YamlFields& f, const std::string& key, std::int64_t fallback, std::int64_t lo,
-                std::int64_t hi = std::numeric_limits<int>::max()) {
-  const std::int64_t v = f.integer(key, fallback);
-  if (v < lo || v > hi)
-    f.fail(key, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + std::to_string(v));
-  return static_cast<int>(v);
-}
-
-bool flag(const YamlFields& f, const std::string& key, bool fallback) {
-  if (!f.has(key)) return fallback;
-  try {
-    return f.node(key).as<bool>();
-  } catch (const YAML::Exception&) {
-    f.fail(key, "expected true or false");
-  }
-}
 
 std::optional<bool> optional_flag(const YamlFields& f, const std::string& key) {
   if (!f.has(key)) return std::nullopt;
-  return flag(f, key, false);
+  return f.boolean(key, false);
 }
 
 double probability(const YamlFields& f, const std::string& key, double fallback) {
@@ -151,8 +135,8 @@ DatasetSpec dataset_spec(const YamlFields& parent, const std::string& key, const
 
 StageTraining stage_training(const YamlFields& f) {
   StageTraining t;
-  t.epochs = bounded_int(f, "epochs", 1, 1, 100000);
-  t.batch_size = bounded_int(f, "batch_size", 4, 1, 4096);
+  t.epochs = f.bounded_int("epochs", 1, 1, 100000);
+  t.batch_size = f.bounded_int("batch_size", 4, 1, 4096);
   if (f.has("lr")) {
     const double lr = f.number("lr");
     if (!(lr > 0)) f.fail("lr", "must be positive");
@@ -209,11 +193,11 @@ ExperimentConfig parse_root(const YAML::Node& root, const std::string& where, co
   c.seed = seed_value(f, "seed", 0);
   c.device = f.text("device", "cpu");
   if (c.device != "cpu" && c.device.rfind("cuda", 0) != 0) f.fail("device", "expected cpu, cuda or cuda:N");
-  c.bf16 = flag(f, "bf16", true);
-  c.loader_threads = bounded_int(f, "loader_threads", 1, 0, 256);
-  c.eval_batch_size = bounded_int(f, "eval_batch_size", 4, 1, 4096);
-  c.checkpoint_every_steps = bounded_int(f, "checkpoint_every_steps", 0, 0);
-  c.min_box_points = bounded_int(f, "min_box_points", 1, 0);
+  c.bf16 = f.boolean("bf16", true);
+  c.loader_threads = f.bounded_int("loader_threads", 1, 0, 256);
+  c.eval_batch_size = f.bounded_int("eval_batch_size", 4, 1, 4096);
+  c.checkpoint_every_steps = f.bounded_int("checkpoint_every_steps", 0, 0);
+  c.min_box_points = f.bounded_int("min_box_points", 1, 0);
   c.output_dir = resolve(base_dir, f.text("output_dir"));
   if (c.output_dir.empty()) f.fail("output_dir", "must not be empty");
   c.label_split_file = labels.has("split_file")
@@ -234,7 +218,7 @@ ExperimentConfig parse_root(const YAML::Node& root, const std::string& where, co
   c.stage1.switches.ldm = optional_flag(s1, "ldm");
   c.stage1.switches.enhanced = optional_flag(s1, "enhanced");
   c.stage1.switches.polar_mix = optional_flag(s1, "polar_mix");
-  c.stage1.unmixed_by_index = flag(s1, "unmixed_by_index", true);
+  c.stage1.unmixed_by_index = s1.boolean("unmixed_by_index", true);
   c.stage1.training = stage_training(s1);
   c.stage1.checkpoint = resolve(base_dir, s1.text("checkpoint", ""));
   if (c.stage1.variant != Stage1Variant::kTargetOnly && !c.source_data) {
@@ -248,7 +232,7 @@ ExperimentConfig parse_root(const YAML::Node& root, const std::string& where, co
   pl.allow_only({"detection_threshold", "nms_iou", "max_boxes", "keep_threshold"});
   c.pseudo_labels.detection_threshold = probability(pl, "detection_threshold", 0.1);
   c.pseudo_labels.nms_iou = probability(pl, "nms_iou", 0.2);
-  c.pseudo_labels.max_boxes = bounded_int(pl, "max_boxes", 83, 1, 100000);
+  c.pseudo_labels.max_boxes = pl.bounded_int("max_boxes", 83, 1, 100000);
   c.pseudo_labels.keep_threshold = probability(pl, "keep_threshold", 0.3);
 
   if (f.has("stage2")) {
@@ -258,9 +242,9 @@ ExperimentConfig parse_root(const YAML::Node& root, const std::string& where, co
     Stage2Config s;
     s.am_pipeline = resolve(base_dir, s2.text("am_pipeline"));
     s.pm_pipeline = resolve(base_dir, s2.text("pm_pipeline"));
-    s.adversarial = flag(s2, "adversarial", true);
-    s.consistency = flag(s2, "consistency", true);
-    s.mixup = flag(s2, "mixup", true);
+    s.adversarial = s2.boolean("adversarial", true);
+    s.consistency = s2.boolean("consistency", true);
+    s.mixup = s2.boolean("mixup", true);
     s.lambda = s2.number("lambda", 1.0);
     if (!(s.lambda >= 0)) s2.fail("lambda", "must not be negative");
     if (s2.has("p_am")) s.p_am = probability(s2, "p_am", 0);

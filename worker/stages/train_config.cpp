@@ -21,22 +21,6 @@ std::string resolve(const std::string& base_dir, const std::string& path) {
   return (std::filesystem::path(base_dir) / p).lexically_normal().string();
 }
 
-int bounded_int(const YamlFields& f, const std::string& key, std::int64_t fallback, std::int64_t lo,
-                std::int64_t hi = std::numeric_limits<int>::max()) {
-  const std::int64_t v = f.integer(key, fallback);
-  if (v < lo || v > hi)
-    f.fail(key, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + std::to_string(v));
-  return static_cast<int>(v);
-}
-
-bool flag(const YamlFields& f, const std::string& key, bool fallback) {
-  if (!f.has(key)) return fallback;
-  try {
-    return f.node(key).as<bool>();
-  } catch (const YAML::Exception&) {
-    f.fail(key, "expected true or false");
-  }
-}
 
 DatasetSpec dataset_spec(const YamlFields& parent, const std::string& key, const std::string& base_dir) {
   const YamlFields f = parent.map(key);
@@ -72,7 +56,7 @@ TrainConfig parse_train_config_text(const std::string& yaml_text, const std::str
   c.train = dataset_spec(f, "train", base_dir);
   if (f.has("val")) c.val = dataset_spec(f, "val", base_dir);
   c.augment = resolve(base_dir, f.text("augment", ""));
-  c.min_box_points = bounded_int(f, "min_box_points", 1, 0);
+  c.min_box_points = f.bounded_int("min_box_points", 1, 0);
   if (f.has("lr")) {
     const double lr = f.number("lr");
     if (!(lr > 0)) f.fail("lr", "must be positive");
@@ -80,20 +64,20 @@ TrainConfig parse_train_config_text(const std::string& yaml_text, const std::str
   }
   TrainerOptions& t = c.trainer;
   t.stage = "train";
-  t.epochs = bounded_int(f, "epochs", 1, 1);
-  t.batch_size = bounded_int(f, "batch_size", 4, 1);
+  t.epochs = f.bounded_int("epochs", 1, 1);
+  t.batch_size = f.bounded_int("batch_size", 4, 1);
   const std::int64_t seed = f.integer("seed", 0);
   if (seed < 0) f.fail("seed", "must not be negative");
   t.seed = static_cast<std::uint64_t>(seed);
   t.device = f.text("device", "cpu");
   if (!(t.device == "cpu" || t.device == "cuda" || t.device.rfind("cuda:", 0) == 0))
     f.fail("device", "expected cpu, cuda or cuda:N, got '" + t.device + "'");
-  t.bf16 = flag(f, "bf16", true);
-  t.loader_threads = bounded_int(f, "loader_threads", 1, 0, 64);
-  t.checkpoint_every_steps = bounded_int(f, "checkpoint_every_steps", 0, 0);
-  t.eval_every_epochs = bounded_int(f, "eval_every_epochs", 0, 0);
-  t.progress_every_steps = bounded_int(f, "progress_every_steps", 10, 1);
-  c.evaluation.batch_size = bounded_int(f, "eval_batch_size", 4, 1);
+  t.bf16 = f.boolean("bf16", true);
+  t.loader_threads = f.bounded_int("loader_threads", 1, 0, 64);
+  t.checkpoint_every_steps = f.bounded_int("checkpoint_every_steps", 0, 0);
+  t.eval_every_epochs = f.bounded_int("eval_every_epochs", 0, 0);
+  t.progress_every_steps = f.bounded_int("progress_every_steps", 10, 1);
+  c.evaluation.batch_size = f.bounded_int("eval_batch_size", 4, 1);
   c.evaluation.bf16_autocast = t.bf16;
   c.output_dir = resolve(base_dir, f.text("output_dir"));
   if (c.output_dir.empty()) f.fail("output_dir", "must not be empty");

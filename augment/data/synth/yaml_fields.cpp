@@ -125,6 +125,22 @@ std::int64_t YamlFields::integer(const std::string& key, std::int64_t fallback) 
   return has(key) ? integer(key) : fallback;
 }
 
+int YamlFields::bounded_int(const std::string& key, std::int64_t fallback, std::int64_t lo, std::int64_t hi) const {
+  const std::int64_t v = integer(key, fallback);
+  if (v < lo || v > hi)
+    fail(key, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + std::to_string(v));
+  return static_cast<int>(v);
+}
+
+bool YamlFields::boolean(const std::string& key, bool fallback) const {
+  if (!has(key)) return fallback;
+  try {
+    return node(key).as<bool>();
+  } catch (const YAML::Exception&) {
+    fail(key, "expected true or false");
+  }
+}
+
 std::string YamlFields::text(const std::string& key) const {
   if (!has(key)) fail(key, "missing (expected a string)");
   const YAML::Node value = node(key);

@@ -12,6 +12,7 @@
 
 #include <cstdint>
 #include <initializer_list>
+#include <limits>
 #include <string>
 #include <utility>
 #include <vector>
@@ -33,6 +34,11 @@ class YamlFields {
   double number(const std::string& key, double fallback) const;
   std::int64_t integer(const std::string& key) const;
   std::int64_t integer(const std::string& key, std::int64_t fallback) const;
+  // An integer in [lo, hi] (fallback when absent); outside it fails.
+  int bounded_int(const std::string& key, std::int64_t fallback, std::int64_t lo,
+                  std::int64_t hi = std::numeric_limits<int>::max()) const;
+  // true or false (fallback when absent).
+  bool boolean(const std::string& key, bool fallback) const;
   std::string text(const std::string& key) const;
   std::string text(const std::string& key, const std::string& fallback) const;
   // A sequence of finite numbers (at least one).
