@@ -368,21 +368,8 @@ int run_trainer_worker(const TrainerWorkerOptions& o) {
     spdlog::error("trainer: {}", e.what());
     return 1;
   }
-  int done = 0;
-  while (!stop_requested(o)) {
-    std::optional<v1::Assignment> assignment;
-    try {
-      if (session->lease_lost()) session->register_again();
-      assignment = session->next_assignment(std::chrono::milliseconds(1000));
-    } catch (const std::exception& e) {
-      spdlog::warn("trainer: {}", e.what());
-      std::this_thread::sleep_for(std::chrono::milliseconds(500));
-      continue;
-    }
-    if (!assignment) continue;
-    run_assignment(*session, *assignment, o, metrics);
-    if (o.max_assignments > 0 && ++done >= o.max_assignments) break;
-  }
+  serve_assignments(*session, "trainer", [&] { return stop_requested(o); }, o.max_assignments,
+                    [&](const v1::Assignment& assignment) { run_assignment(*session, assignment, o, metrics); });
   session->stop();
   return 0;
 }

@@ -209,4 +209,23 @@ void WorkerSession::stop() {
   if (!status.ok()) spdlog::warn("worker: deregistration failed: {}", describe(status));
 }
 
+void serve_assignments(WorkerSession& session, const std::string& role, const std::function<bool()>& stop,
+                       int max_assignments, const std::function<void(const v1::Assignment&)>& handle) {
+  int done = 0;
+  while (!stop()) {
+    std::optional<v1::Assignment> assignment;
+    try {
+      if (session.lease_lost()) session.register_again();
+      assignment = session.next_assignment(std::chrono::milliseconds(1000));
+    } catch (const std::exception& e) {
+      spdlog::warn("{}: {}", role, e.what());
+      std::this_thread::sleep_for(std::chrono::milliseconds(500));
+      continue;
+    }
+    if (!assignment) continue;
+    handle(*assignment);
+    if (max_assignments > 0 && ++done >= max_assignments) break;
+  }
+}
+
 }  // namespace toda::worker

@@ -19,6 +19,7 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -101,5 +102,11 @@ class WorkerSession {
   bool stopping_ = false;
   std::thread heartbeat_;
 };
+
+// The worker's main loop: polls for assignments until `stop()` or until
+// `max_assignments` (> 0) were handled, registering again after a lost
+// lease; a failed poll is logged (prefixed by `role`) and retried.
+void serve_assignments(WorkerSession& session, const std::string& role, const std::function<bool()>& stop,
+                       int max_assignments, const std::function<void(const v1::Assignment&)>& handle);
 
 }  // namespace toda::worker
