@@ -6,6 +6,7 @@
 #include <ATen/ops/isnan.h>
 #include <ATen/ops/log.h>
 #include <ATen/ops/sigmoid.h>
+#include <ATen/ops/stack.h>
 #include <ATen/ops/tensor.h>
 #include <ATen/ops/where.h>
 #include <ATen/ops/zeros.h>
@@ -29,7 +30,21 @@ void require(bool ok, const std::string& message) {
 
 }  // namespace
 
-at::Tensor center_focal_loss(const at::Tensor& logits, const at::Tensor& target) {
+at::Tensor normalisation_counts(const std::vector<TaskTargets>& targets, const at::Tensor& device_of) {
+  std::vector<at::Tensor> counts;
+  counts.reserve(2 * targets.size());
+  for (const TaskTargets& t : targets) {
+    require(t.heatmap.defined(), "normalisation_counts: a task has no heatmap target");
+    counts.push_back(t.heatmap.to(device_of.device(), at::kFloat).eq(1).sum().to(at::kFloat));
+  }
+  for (const TaskTargets& t : targets) {
+    require(t.mask.defined(), "normalisation_counts: a task has no mask");
+    counts.push_back(t.mask.to(device_of.device(), at::kBool).sum().to(at::kFloat));
+  }
+  return at::stack(counts);
+}
+
+at::Tensor center_focal_loss(const at::Tensor& logits, const at::Tensor& target, const at::Tensor& normaliser) {
   require(logits.defined() && logits.dim() == 4, "center_focal_loss: logits must be [B, C, H, W], got " + shape_of(logits));
   require(target.defined() && target.sizes() == logits.sizes(),
           "center_focal_loss: target " + shape_of(target) + " does not match logits " + shape_of(logits));
@@ -39,12 +54,13 @@ at::Tensor center_focal_loss(const at::Tensor& logits, const at::Tensor& target)
   const at::Tensor zero = at::zeros({}, p.options());
   const at::Tensor pos_loss = at::where(positive, at::log(p) * (1 - p).pow(2), zero);
   const at::Tensor neg_loss = at::where(gt.lt(1), at::log(1 - p) * p.pow(2) * (1 - gt).pow(4), zero);
-  const at::Tensor num_positive = positive.sum().to(at::kFloat).clamp_min(1);
+  const at::Tensor num_positive =
+      normaliser.defined() ? normaliser.to(p.device(), at::kFloat) : positive.sum().to(at::kFloat).clamp_min(1);
   return -(pos_loss.sum() + neg_loss.sum()) / num_positive;
 }
 
 at::Tensor center_regression_l1(const at::Tensor& prediction, const at::Tensor& indices, const at::Tensor& mask,
-                                const at::Tensor& targets) {
+                                const at::Tensor& targets, const at::Tensor& normaliser) {
   require(prediction.defined() && prediction.dim() == 4,
           "center_regression_l1: prediction must be [B, K, H, W], got " + shape_of(prediction));
   const std::int64_t batch = prediction.size(0), channels = prediction.size(1);
@@ -67,7 +83,8 @@ at::Tensor center_regression_l1(const at::Tensor& prediction, const at::Tensor& 
   const at::Tensor used = valid.unsqueeze(2).logical_and(at::isnan(goal).logical_not());
   const at::Tensor zero = at::zeros({}, flat.options());
   const at::Tensor l1 = at::where(used, (at_centres - at::where(used, goal, zero)).abs(), zero);
-  const at::Tensor num_objects = valid.sum().to(at::kFloat).clamp_min(1);
+  const at::Tensor num_objects =
+      normaliser.defined() ? normaliser.to(flat.device(), at::kFloat) : valid.sum().to(at::kFloat).clamp_min(1);
   return l1.sum(at::IntArrayRef{0, 1}) / num_objects;
 }
 
@@ -94,10 +111,20 @@ at::Tensor regression_maps(const TaskOutput& output) {
 }
 
 DetectionLoss detection_loss(const HeadOutput& output, const std::vector<TaskTargets>& targets,
-                             const LossConfig& config) {
+                             const LossConfig& config, const LossNormalisation& normalisation) {
   require(!output.empty(), "detection_loss: the head output has no task");
   require(output.size() == targets.size(), "detection_loss: " + std::to_string(output.size()) +
                                                " task outputs but " + std::to_string(targets.size()) + " task targets");
+  require(normalisation.world_size >= 1, "detection_loss: world_size must be >= 1");
+  // Data parallel: every rank divides by the global counts over world_size.
+  at::Tensor normalisers;
+  if (normalisation.distributed()) {
+    require(output[0].heatmap.defined(), "detection_loss: task 0 has no heatmap");
+    at::Tensor counts = normalisation_counts(targets, output[0].heatmap);
+    normalisation.sum_over_ranks(counts);
+    normalisers = counts.to(output[0].heatmap.device(), at::kFloat).clamp_min(1) / normalisation.world_size;
+  }
+  const auto tasks = static_cast<std::int64_t>(output.size());
   DetectionLoss loss;
   for (std::size_t t = 0; t < output.size(); ++t) {
     const std::string task = "task " + std::to_string(t) + ": ";
@@ -113,9 +140,12 @@ DetectionLoss detection_loss(const HeadOutput& output, const std::vector<TaskTar
                 maps.sizes().slice(2) == output[t].heatmap.sizes().slice(2),
             "detection_loss: " + task + "heatmap " + shape_of(output[t].heatmap) +
                 " and regression maps " + shape_of(maps) + " disagree");
-    const at::Tensor heatmap = center_focal_loss(output[t].heatmap, targets[t].heatmap);
+    const auto index = static_cast<std::int64_t>(t);
+    const at::Tensor heatmap = center_focal_loss(output[t].heatmap, targets[t].heatmap,
+                                                 normalisers.defined() ? normalisers[index] : at::Tensor());
     const at::Tensor per_channel =
-        center_regression_l1(maps, targets[t].indices, targets[t].mask, targets[t].box_targets);
+        center_regression_l1(maps, targets[t].indices, targets[t].mask, targets[t].box_targets,
+                             normalisers.defined() ? normalisers[tasks + index] : at::Tensor());
     const at::Tensor weights =
         at::tensor(config.code_weights, at::TensorOptions().dtype(at::kDouble)).to(per_channel.device(), at::kFloat);
     const at::Tensor loc = (per_channel * weights).sum() * config.loc_weight;

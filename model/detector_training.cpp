@@ -69,15 +69,17 @@ HeadOutput forward_with_autocast(CenterPointImpl& model, const DetectionBatch& i
   return model.forward(input);
 }
 
-DetectionLoss loss_against(CenterPointImpl& model, const HeadOutput& output, const DetectionBatch& input) {
+DetectionLoss loss_against(CenterPointImpl& model, const HeadOutput& output, const DetectionBatch& input,
+                           const LossNormalisation& normalisation = {}) {
   const DetectorConfig& config = model.config();
   const std::vector<TaskTargets> targets = build_center_targets(
       input.gt_boxes, model.classes_per_task(), model.head_grid(), config.targets, config.head.with_velocity);
-  return detection_loss(output, targets, config.loss);
+  return detection_loss(output, targets, config.loss, normalisation);
 }
 
-DetectionLoss loss_of(CenterPointImpl& model, const DetectionBatch& input, bool bf16_autocast) {
-  return loss_against(model, forward_with_autocast(model, input, bf16_autocast), input);
+DetectionLoss loss_of(CenterPointImpl& model, const DetectionBatch& input, bool bf16_autocast,
+                      const LossNormalisation& normalisation = {}) {
+  return loss_against(model, forward_with_autocast(model, input, bf16_autocast), input, normalisation);
 }
 
 DetectionLoss detached(const DetectionLoss& loss) {
@@ -96,12 +98,14 @@ HeadOutput forward_head(CenterPointImpl& model, const DetectionBatch& batch, boo
   return forward_with_autocast(model, on_device(batch, model.device()), bf16_autocast);
 }
 
-DetectionLoss loss_from_head(CenterPointImpl& model, const HeadOutput& output, const DetectionBatch& batch) {
-  return loss_against(model, output, on_device(batch, model.device()));
+DetectionLoss loss_from_head(CenterPointImpl& model, const HeadOutput& output, const DetectionBatch& batch,
+                             const LossNormalisation& normalisation) {
+  return loss_against(model, output, on_device(batch, model.device()), normalisation);
 }
 
-DetectionLoss compute_loss(CenterPointImpl& model, const DetectionBatch& batch, bool bf16_autocast) {
-  return loss_of(model, on_device(batch, model.device()), bf16_autocast);
+DetectionLoss compute_loss(CenterPointImpl& model, const DetectionBatch& batch, bool bf16_autocast,
+                           const LossNormalisation& normalisation) {
+  return loss_of(model, on_device(batch, model.device()), bf16_autocast, normalisation);
 }
 
 TrainStepResult finish_step(OneCycleOptimizer& optimizer, const StepStart& start, const TrainStepOptions& options) {
@@ -118,7 +122,7 @@ TrainStepResult train_step(CenterPointImpl& model, OneCycleOptimizer& optimizer,
                            const TrainStepOptions& options) {
   const DetectionBatch input = on_device(batch, model.device());
   const StepStart start = begin_step(model, optimizer);
-  const DetectionLoss loss = loss_of(model, input, options.bf16_autocast);
+  const DetectionLoss loss = loss_of(model, input, options.bf16_autocast, options.normalisation);
   loss.total.backward();
   TrainStepResult result = finish_step(optimizer, start, options);
   result.loss = detached(loss);

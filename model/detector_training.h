@@ -41,6 +41,9 @@ struct TrainStepOptions {
   // optimizer step (the distributed trainer waits for its gradient
   // all-reduce here). Empty: nothing.
   std::function<void()> after_backward;
+  // The data-parallel loss normalisation (detection_loss.h); the default is
+  // the single-process loss.
+  LossNormalisation normalisation;
 };
 
 struct TrainStepResult {
@@ -76,10 +79,12 @@ HeadOutput forward_head(CenterPointImpl& model, const DetectionBatch& batch, boo
 
 // L_det of a head output against batch.gt_boxes (targets built on the
 // model's device); differentiable in the head output.
-DetectionLoss loss_from_head(CenterPointImpl& model, const HeadOutput& output, const DetectionBatch& batch);
+DetectionLoss loss_from_head(CenterPointImpl& model, const HeadOutput& output, const DetectionBatch& batch,
+                             const LossNormalisation& normalisation = {});
 
 // forward_head + loss_from_head: the training loss of `batch` with autograd.
-DetectionLoss compute_loss(CenterPointImpl& model, const DetectionBatch& batch, bool bf16_autocast = true);
+DetectionLoss compute_loss(CenterPointImpl& model, const DetectionBatch& batch, bool bf16_autocast = true,
+                           const LossNormalisation& normalisation = {});
 
 // After the caller's backward: options.after_backward, the gradient-norm
 // clip (the optimizer config's grad_norm_clip) and one optimizer step.

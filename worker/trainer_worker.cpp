@@ -145,6 +145,21 @@ class TrainingRun {
     rt.hooks.after_backward = [this] {
       if (buckets_) buckets_->wait();
     };
+    // The loss normalisers (positive cells, objects) summed over the group,
+    // so that the averaged gradient is the global batch's (a few floats per
+    // step; Gloo reduces host tensors, NCCL device ones).
+    rt.hooks.normalisation.world_size = a_.world_size();
+    rt.hooks.normalisation.sum_over_ranks = [this](at::Tensor& counts) {
+      if (group_->backend() == CollectiveBackend::kGloo && !counts.device().is_cpu()) {
+        at::Tensor host = counts.cpu().contiguous();
+        group_->all_reduce_sum({host});
+        counts.copy_(host);
+      } else {
+        at::Tensor dense = counts.contiguous();
+        group_->all_reduce_sum({dense});
+        if (!dense.is_same(counts)) counts.copy_(dense);
+      }
+    };
     rt.on_step = [this](const stages::StepProgress& p) { on_step(p); };
     if (o_.check_parameters) {
       hashes_.open(a_.output_dir() + "/parameter_hashes_rank" + std::to_string(a_.rank()) + ".jsonl",

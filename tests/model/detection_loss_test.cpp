@@ -1,6 +1,9 @@
 #include "model/detection_loss.h"
 
 #include <ATen/TensorOperators.h>
+#include <ATen/ops/allclose.h>
+#include <ATen/ops/cat.h>
+#include <ATen/ops/equal.h>
 #include <ATen/ops/full.h>
 #include <ATen/ops/randint.h>
 #include <ATen/ops/tensor.h>
@@ -172,6 +175,118 @@ TEST(DetectionLoss, RejectsMismatchedInputs) {
   TaskOutput other_grid = out;
   other_grid.center_z = at::zeros({1, 1, 3, 2});
   EXPECT_THROW(detection_loss({other_grid}, {one_object_targets(8)}, config), std::invalid_argument);
+}
+
+// A random two-sample-per-rank batch whose ranks hold different numbers of
+// positive cells and objects, so the local normalisers disagree.
+struct RandomLossCase {
+  std::vector<TaskOutput> outputs;
+  std::vector<TaskTargets> targets;
+};
+
+RandomLossCase random_case(std::int64_t batch) {
+  RandomLossCase c;
+  for (int task = 0; task < 2; ++task) {
+    TaskOutput out;
+    out.heatmap = at::randn({batch, 2, 8, 8});
+    out.center = at::rand({batch, 2, 8, 8});
+    out.center_z = at::randn({batch, 1, 8, 8});
+    out.dim = at::randn({batch, 3, 8, 8});
+    out.rot = at::randn({batch, 2, 8, 8});
+    TaskTargets t;
+    t.heatmap = at::rand({batch, 2, 8, 8}).pow(4);
+    for (std::int64_t b = 0; b < batch; ++b)
+      for (std::int64_t k = 0; k <= b * 2 + task; ++k) t.heatmap[b][k % 2][k][(3 * k + b) % 8] = 1.f;
+    t.indices = at::randint(0, 64, {batch, 6});
+    t.mask = at::zeros({batch, 6}, at::kBool);
+    for (std::int64_t b = 0; b < batch; ++b) t.mask[b].slice(0, 0, 1 + (b + task) % 6).fill_(true);
+    t.box_targets = at::randn({batch, 6, 8});
+    c.outputs.push_back(out);
+    c.targets.push_back(t);
+  }
+  return c;
+}
+
+TaskOutput rows_of(const TaskOutput& o, std::int64_t begin, std::int64_t end) {
+  return {o.heatmap.slice(0, begin, end), o.center.slice(0, begin, end), o.center_z.slice(0, begin, end),
+          o.dim.slice(0, begin, end),     o.rot.slice(0, begin, end),    {}};
+}
+
+TaskTargets rows_of(const TaskTargets& t, std::int64_t begin, std::int64_t end) {
+  return {t.heatmap.slice(0, begin, end), t.indices.slice(0, begin, end), t.mask.slice(0, begin, end),
+          t.box_targets.slice(0, begin, end)};
+}
+
+TEST(DetectionLoss, DataParallelNormalisationGivesTheGlobalBatchLossAndGradient) {
+  at::manual_seed(7);
+  const RandomLossCase c = random_case(4);
+  LossConfig config;
+  config.loc_weight = 0.25;
+  for (const TaskOutput& o : c.outputs)
+    for (const at::Tensor& t : {o.heatmap, o.center, o.center_z, o.dim, o.rot}) t.set_requires_grad(true);
+  const HeadOutput full_output(c.outputs.begin(), c.outputs.end());
+  const DetectionLoss full = detection_loss(full_output, c.targets, config);
+  full.total.backward();
+  std::vector<at::Tensor> full_grads;
+  for (const TaskOutput& o : c.outputs)
+    for (const at::Tensor& t : {o.heatmap, o.center, o.center_z, o.dim, o.rot}) full_grads.push_back(t.grad().clone());
+
+  // Two ranks of two samples each. A rank's sum_over_ranks adds the other
+  // rank's counts, as the all-reduce would.
+  const std::int64_t halves[2][2] = {{0, 2}, {2, 4}};
+  std::vector<std::vector<TaskTargets>> rank_targets(2);
+  for (int r = 0; r < 2; ++r)
+    for (const TaskTargets& t : c.targets) rank_targets[r].push_back(rows_of(t, halves[r][0], halves[r][1]));
+  const at::Tensor probe = at::zeros({});
+  const at::Tensor counts[2] = {normalisation_counts(rank_targets[0], probe),
+                                normalisation_counts(rank_targets[1], probe)};
+  ASSERT_EQ(counts[0].numel(), 4);
+  ASSERT_FALSE(at::equal(counts[0], counts[1]));  // the local normalisers differ
+
+  double mean_with = 0, mean_without = 0;
+  std::vector<at::Tensor> rank_grads;  // per rank, per task and map
+  for (int r = 0; r < 2; ++r) {
+    std::vector<TaskOutput> leaves;
+    for (const TaskOutput& o : c.outputs) {
+      TaskOutput part = rows_of(o, halves[r][0], halves[r][1]);
+      for (at::Tensor* t : {&part.heatmap, &part.center, &part.center_z, &part.dim, &part.rot})
+        *t = t->detach().clone().set_requires_grad(true);
+      leaves.push_back(part);
+    }
+    LossNormalisation normalisation;
+    normalisation.world_size = 2;
+    normalisation.sum_over_ranks = [&, other = 1 - r](at::Tensor& local) { local.add_(counts[other]); };
+    const HeadOutput rank_output(leaves.begin(), leaves.end());
+    const DetectionLoss with = detection_loss(rank_output, rank_targets[r], config, normalisation);
+    with.total.backward();
+    mean_with += with.total.item<double>() / 2;
+    mean_without += detection_loss(rank_output, rank_targets[r], config).total.item<double>() / 2;
+    for (const TaskOutput& o : leaves)
+      for (const at::Tensor& t : {o.heatmap, o.center, o.center_z, o.dim, o.rot}) rank_grads.push_back(t.grad());
+  }
+  EXPECT_NEAR(mean_with, full.total.item<double>(), 1e-5 * std::abs(full.total.item<double>()));
+  // The local normalisers do not give the global loss (the reason for all of this).
+  EXPECT_GT(std::abs(mean_without - full.total.item<double>()), 1e-2 * std::abs(full.total.item<double>()));
+  // The data-parallel gradient (the mean over ranks) of every head map equals the full batch's.
+  const std::size_t maps = full_grads.size();
+  ASSERT_EQ(rank_grads.size(), 2 * maps);
+  for (std::size_t i = 0; i < maps; ++i) {
+    const at::Tensor averaged = at::cat({rank_grads[i], rank_grads[maps + i]}, 0) / 2;
+    EXPECT_TRUE(at::allclose(averaged, full_grads[i], 1e-5, 1e-7)) << "map " << i;
+  }
+}
+
+TEST(DetectionLoss, DataParallelNormalisationOfOneRankIsTheLocalLoss) {
+  at::manual_seed(3);
+  const RandomLossCase c = random_case(2);
+  const LossConfig config;
+  LossNormalisation alone;
+  alone.sum_over_ranks = [](at::Tensor&) {};
+  const HeadOutput output(c.outputs.begin(), c.outputs.end());
+  EXPECT_EQ(detection_loss(output, c.targets, config, alone).total.item<float>(),
+            detection_loss(output, c.targets, config).total.item<float>());
+  alone.world_size = 0;
+  EXPECT_THROW(detection_loss(output, c.targets, config, alone), std::invalid_argument);
 }
 
 TEST(DetectionLossCuda, MatchesTheCpu) {

@@ -11,8 +11,8 @@
 #     config (same global batch, seeds and samples) within tolerance, and
 #     that a one-trainer cluster reproduces `toda run` bit for bit (the
 #     streamed samples, their order and the stage logic are the same; only
-#     data parallelism changes the numbers: per-rank loss normalisation and
-#     BatchNorm statistics).
+#     data parallelism changes the numbers: the BatchNorm statistics are
+#     per rank; the loss normalisers are summed over the ranks).
 #   local_cluster_experiment_check.sh TODA_EXE SOURCE_DIR PYTHON
 # PYTHON must have torch (to read the checkpoints); without it the model
 # comparison is skipped (the rest still runs).
@@ -80,10 +80,13 @@ one="$work/one/artifacts/exp-000001"
   "$exp/advmix/g0/checkpoints/latest.pt" "$single" \
   "$one/targetmix/g0/checkpoints/latest.pt" "$one/advmix/g0/checkpoints/latest.pt" <<'EOF'
 # Relative L2 distance between the service's and the single-process model,
-# per stage. Data-parallel training averages per-rank losses, whose
-# normalisation (positive heatmap cells) and BatchNorm statistics are
-# per-rank, so two ranks agree with one process to a tolerance (measured:
-# about 2e-2 after stage 1, 5e-2 after stage 2); one rank agrees exactly.
+# per stage. Data-parallel training averages per-rank losses; their
+# normalisers (positive heatmap cells, objects) are summed over the ranks,
+# but the BatchNorm statistics are per rank, so two ranks agree with one
+# process to a tolerance (measured: 2.3e-2 after stage 1, 4.9e-2 after
+# stage 2; Adam's first steps move every parameter by about the learning
+# rate, so small gradient differences show at full size); one rank agrees
+# exactly.
 import sys, torch
 def weights(path):
     state = torch.load(path, map_location="cpu", weights_only=False)

@@ -71,7 +71,7 @@ AdvMixObjective::AdvMixObjective(AdvMixObjectiveOptions options) : options_(std:
 }
 
 AdvMixLoss advmix_loss(toda::model::CenterPointImpl& model, const StepInput& input,
-                       const AdvMixObjectiveOptions& options) {
+                       const AdvMixObjectiveOptions& options, const toda::model::LossNormalisation& normalisation) {
   const std::string where = "AdvMix step " + std::to_string(input.step);
   if (input.frames.empty()) throw std::invalid_argument(where + ": no frames");
   const bool two = !input.second_views.empty();
@@ -90,15 +90,15 @@ AdvMixLoss advmix_loss(toda::model::CenterPointImpl& model, const StepInput& inp
   AdvMixLoss loss;
   const auto zero = at::zeros({}, batch.points.options().dtype(at::kFloat));
   if (!two) {
-    loss.det_am = toda::model::loss_from_head(model, head, batch).total;
+    loss.det_am = toda::model::loss_from_head(model, head, batch, normalisation).total;
     loss.det_pm = zero;
     loss.cons = zero;
     loss.total = loss.det_am;
     return loss;
   }
   const toda::model::HeadOutput am = half(head, 0, n), pm = half(head, n, 2 * n);
-  loss.det_am = toda::model::loss_from_head(model, am, half_batch(batch, 0, n)).total;
-  loss.det_pm = toda::model::loss_from_head(model, pm, half_batch(batch, n, 2 * n)).total;
+  loss.det_am = toda::model::loss_from_head(model, am, half_batch(batch, 0, n), normalisation).total;
+  loss.det_pm = toda::model::loss_from_head(model, pm, half_batch(batch, n, 2 * n), normalisation).total;
   loss.total = loss.det_am + loss.det_pm;
   loss.cons = zero;
   if (options.consistency) {
@@ -123,7 +123,7 @@ AdvMixLoss advmix_loss(toda::model::CenterPointImpl& model, const StepInput& inp
 LossReport AdvMixObjective::step(toda::model::CenterPointImpl& model, toda::model::OneCycleOptimizer& optimizer,
                                  const StepInput& input, const StepHooks& hooks) {
   const toda::model::StepStart start = toda::model::begin_step(model, optimizer);
-  const AdvMixLoss loss = advmix_loss(model, input, options_);
+  const AdvMixLoss loss = advmix_loss(model, input, options_, hooks.normalisation);
   loss.total.backward();
   toda::model::TrainStepOptions step_options;
   step_options.bf16_autocast = options_.bf16_autocast;

@@ -70,7 +70,10 @@ struct AdvMixLoss {
   at::Tensor det_am, det_pm, cons;  // det_pm and cons are 0-dim zeros when absent
   double boxes_am = 0, boxes_pm = 0;
 };
+// `normalisation` is the data-parallel L_det normalisation of both views
+// (model/detection_loss.h); the default is the single-process loss.
 AdvMixLoss advmix_loss(toda::model::CenterPointImpl& model, const StepInput& input,
-                       const AdvMixObjectiveOptions& options);
+                       const AdvMixObjectiveOptions& options,
+                       const toda::model::LossNormalisation& normalisation = {});
 
 }  // namespace toda::stages

@@ -238,6 +238,14 @@ PseudoLabelSummary write_pseudo_label_artifact(toda::model::CenterPointImpl& tea
   summary.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   spdlog::info("pseudo-labelling: {} frames, {} pseudo-boxes (mean score {:.3f}), {:.1f} s -> {}", summary.frames,
                summary.boxes, summary.mean_score, summary.wall_seconds, artifact_path);
+  if (summary.frames > 0 && summary.boxes == 0) {
+    // Stage 2 still runs, but against empty pseudo-labels it learns that the
+    // unlabelled target holds no objects: say so where the user looks.
+    spdlog::warn("pseudo-labelling: the teacher kept no pseudo-box in {} frames (none scored >= {:g}); stage 2 "
+                 "will train the student on background only. The teacher is likely undertrained: give stage 1 "
+                 "more steps or lower pseudo_labels.keep_threshold",
+                 summary.frames, options.filter.keep_threshold);
+  }
   return summary;
 }
 

@@ -19,6 +19,7 @@ LossReport SupervisedObjective::step(toda::model::CenterPointImpl& model, toda::
   toda::model::TrainStepOptions options;
   options.bf16_autocast = options_.bf16_autocast;
   options.after_backward = hooks.after_backward;
+  options.normalisation = hooks.normalisation;
   const toda::model::TrainStepResult r = toda::model::train_step(model, optimizer, batch, options);
   LossReport report;
   report.total = r.loss.total.item<double>();

@@ -15,6 +15,7 @@
 //    distributed trainer averages the gradients there.
 //  - It advances the optimizer exactly one step, so the one-cycle schedule
 //    stays at the trainer's global step.
+//  - It passes hooks.normalisation to every L_det it computes.
 //  - It is deterministic on the CPU: the same model, optimizer state and
 //    input give the same bits (the resume guarantee depends on it).
 #pragma once
@@ -26,6 +27,7 @@
 
 #include "augment/data/frame.h"
 #include "model/centerpoint.h"
+#include "model/detection_loss.h"
 #include "model/one_cycle_optimizer.h"
 
 namespace toda::stages {
@@ -39,6 +41,10 @@ struct StepInput {
 
 struct StepHooks {
   std::function<void()> after_backward;  // after backward, before clip + optimizer step
+  // Data parallel: L_det divides by the counts summed over the ranks
+  // (model/detection_loss.h), so the mean of the ranks' gradients is the
+  // global batch's. Default: the single-process loss.
+  toda::model::LossNormalisation normalisation;
 };
 
 struct LossPart {
