@@ -2,7 +2,6 @@
 
 #include <ATen/ops/cat.h>
 #include <torch/nn/modules/activation.h>
-#include <torch/nn/modules/batchnorm.h>
 #include <torch/nn/modules/container/sequential.h>
 #include <torch/nn/modules/conv.h>
 #include <torch/nn/modules/padding.h>
@@ -12,12 +11,14 @@
 #include <string>
 #include <vector>
 
+#include "model/synced_batch_norm.h"
+
 namespace toda::model {
 
 namespace {
 
-torch::nn::BatchNorm2d batch_norm(int channels, const BevBackboneConfig& c) {
-  return torch::nn::BatchNorm2d(torch::nn::BatchNormOptions(channels).eps(c.bn_eps).momentum(c.bn_momentum));
+SyncedBatchNorm2d batch_norm(int channels, const BevBackboneConfig& c) {
+  return SyncedBatchNorm2d(torch::nn::BatchNormOptions(channels).eps(c.bn_eps).momentum(c.bn_momentum));
 }
 
 torch::nn::Conv2d conv(int in, int out, int kernel, int stride, int padding) {

@@ -2,10 +2,11 @@
 
 #include <torch/nn/init.h>
 #include <torch/nn/modules/activation.h>
-#include <torch/nn/modules/batchnorm.h>
 #include <torch/nn/modules/conv.h>
 
 #include <stdexcept>
+
+#include "model/synced_batch_norm.h"
 
 namespace toda::model {
 
@@ -15,8 +16,8 @@ torch::nn::Conv2d conv3x3(int in, int out, bool bias) {
   return torch::nn::Conv2d(torch::nn::Conv2dOptions(in, out, 3).stride(1).padding(1).bias(bias));
 }
 
-torch::nn::BatchNorm2d batch_norm(int channels, const CenterHeadConfig& c) {
-  return torch::nn::BatchNorm2d(torch::nn::BatchNormOptions(channels).eps(c.bn_eps).momentum(c.bn_momentum));
+SyncedBatchNorm2d batch_norm(int channels, const CenterHeadConfig& c) {
+  return SyncedBatchNorm2d(torch::nn::BatchNormOptions(channels).eps(c.bn_eps).momentum(c.bn_momentum));
 }
 
 // Conv + BN + ReLU as one Sequential child (LibTorch cannot nest a plain

@@ -96,7 +96,7 @@ PfnLayerImpl::PfnLayerImpl(int in_channels, int out_channels, bool last_layer, d
   const int width = last_layer ? out_channels : out_channels / 2;
   linear_ = register_module("linear", torch::nn::Linear(torch::nn::LinearOptions(in_channels, width).bias(false)));
   norm_ = register_module(
-      "norm", torch::nn::BatchNorm1d(torch::nn::BatchNormOptions(width).eps(bn_eps).momentum(bn_momentum)));
+      "norm", SyncedBatchNorm1d(torch::nn::BatchNormOptions(width).eps(bn_eps).momentum(bn_momentum)));
 }
 
 at::Tensor PfnLayerImpl::forward(const at::Tensor& point_features, const at::Tensor& inverse,
@@ -137,11 +137,16 @@ PillarFeatures PillarEncoderImpl::forward(const at::Tensor& points) {
   const at::Tensor pts = points.to(weight.device(), weight.scalar_type());
   PillarFeatures out;
   out.pillars = assign_pillars(pts, range_, config_.pillar_size, grid_);
-  if (out.pillars.num_points() == 0) {
+  const bool empty = out.pillars.num_points() == 0;
+  if (empty && !pfn_layers_->ptr<PfnLayerImpl>(0)->batch_norm_synchronised()) {
     out.features = at::zeros({0, output_channels()}, pts.options());
     return out;
   }
-  at::Tensor x = pillar_point_features(pts, out.pillars, range_, config_.pillar_size, config_.use_absolute_xyz);
+  // An empty batch under a synchronised BN still runs the layers on zero
+  // points: the other ranks wait for this rank's (empty) statistics.
+  at::Tensor x = empty ? at::zeros({0, input_channels_}, pts.options())
+                       : pillar_point_features(pts, out.pillars, range_, config_.pillar_size,
+                                               config_.use_absolute_xyz);
   for (std::size_t i = 0; i < pfn_layers_->size(); ++i)
     x = pfn_layers_->ptr<PfnLayerImpl>(i)->forward(x, out.pillars.inverse, out.pillars.num_pillars());
   out.features = x;

@@ -30,6 +30,7 @@
 #include <cstdint>
 
 #include "model/detector_config.h"
+#include "model/synced_batch_norm.h"
 
 namespace toda::model {
 
@@ -65,11 +66,14 @@ class PfnLayerImpl : public torch::nn::Module {
   // point_features [K, in]; returns [P, out] for the last layer, else
   // [K, out] (half the points' own features, half their pillar's max).
   at::Tensor forward(const at::Tensor& point_features, const at::Tensor& inverse, std::int64_t num_pillars);
+  // Whether the BN takes part in a cross-rank synchronisation (then it must
+  // run every training step, also on an empty batch).
+  bool batch_norm_synchronised() const { return norm_->synchronised() && is_training(); }
 
  private:
   bool last_layer_;
   torch::nn::Linear linear_{nullptr};
-  torch::nn::BatchNorm1d norm_{nullptr};
+  SyncedBatchNorm1d norm_{nullptr};
 };
 TORCH_MODULE(PfnLayer);
 

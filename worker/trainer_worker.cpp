@@ -15,6 +15,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "model/synced_batch_norm.h"
 #include "worker/process_group.h"
 #include "worker/service_stage.h"
 #include "worker/streamed_sample_source.h"
@@ -149,17 +150,7 @@ class TrainingRun {
     // so that the averaged gradient is the global batch's (a few floats per
     // step; Gloo reduces host tensors, NCCL device ones).
     rt.hooks.normalisation.world_size = a_.world_size();
-    rt.hooks.normalisation.sum_over_ranks = [this](at::Tensor& counts) {
-      if (group_->backend() == CollectiveBackend::kGloo && !counts.device().is_cpu()) {
-        at::Tensor host = counts.cpu().contiguous();
-        group_->all_reduce_sum({host});
-        counts.copy_(host);
-      } else {
-        at::Tensor dense = counts.contiguous();
-        group_->all_reduce_sum({dense});
-        if (!dense.is_same(counts)) counts.copy_(dense);
-      }
-    };
+    rt.hooks.normalisation.sum_over_ranks = [this](at::Tensor& counts) { sum_over_group(counts); };
     rt.on_step = [this](const stages::StepProgress& p) { on_step(p); };
     if (o_.check_parameters) {
       hashes_.open(a_.output_dir() + "/parameter_hashes_rank" + std::to_string(a_.rank()) + ".jsonl",
@@ -170,6 +161,12 @@ class TrainingRun {
     const stages::TrainedStage out =
         train_stage(config_, stage_, *samples_, inputs, checkpoint_dir, rt, [this](model::CenterPointImpl& model) {
           broadcast_module_state(model, *group_);
+          if (config_.sync_batchnorm && group_->world_size() > 1) {
+            const int layers = model::enable_batch_norm_sync(model, [this](at::Tensor& moments) {
+              sum_over_group(moments);
+            });
+            spdlog::info("trainer: {} BatchNorm layer(s) synchronised over {} ranks", layers, group_->world_size());
+          }
           params_ = model.parameters();
           buckets_ = std::make_unique<GradientBuckets>(params_, *group_, o_.buckets);
           spdlog::info("trainer: {} gradient bucket(s) over {} parameters", buckets_->layout().size(), params_.size());
@@ -246,6 +243,21 @@ class TrainingRun {
     const bool go_on = session_.report_progress(a_.assignment_id(), progress, metrics, pending_);
     pending_.clear();
     if (!go_on && p.step < p.total_steps) throw Aborted("assignment aborted by the coordinator");
+  }
+
+  // Sums a small tensor (loss normalisers, BatchNorm moments) over the
+  // group in place; Gloo reduces host tensors, NCCL device ones.
+  void sum_over_group(at::Tensor& t) {
+    const bool host_backend = group_->backend() == CollectiveBackend::kGloo;
+    if (host_backend != t.device().is_cpu()) {
+      at::Tensor moved = host_backend ? t.cpu().contiguous() : t.to(at::Device(at::kCUDA, static_cast<c10::DeviceIndex>(o_.cuda_device))).contiguous();
+      group_->all_reduce_sum({moved});
+      t.copy_(moved);
+      return;
+    }
+    at::Tensor dense = t.contiguous();
+    group_->all_reduce_sum({dense});
+    if (!dense.is_same(t)) t.copy_(dense);
   }
 
   // Every rank's parameters must hash like rank 0's, after every step.

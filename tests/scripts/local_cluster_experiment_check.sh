@@ -11,8 +11,8 @@
 #     config (same global batch, seeds and samples) within tolerance, and
 #     that a one-trainer cluster reproduces `toda run` bit for bit (the
 #     streamed samples, their order and the stage logic are the same; only
-#     data parallelism changes the numbers: the BatchNorm statistics are
-#     per rank; the loss normalisers are summed over the ranks).
+#     data parallelism changes the numbers: the summation order of the
+#     all-reduced gradients, loss normalisers and BatchNorm moments).
 #   local_cluster_experiment_check.sh TODA_EXE SOURCE_DIR PYTHON
 # PYTHON must have torch (to read the checkpoints); without it the model
 # comparison is skipped (the rest still runs).
@@ -80,13 +80,14 @@ one="$work/one/artifacts/exp-000001"
   "$exp/advmix/g0/checkpoints/latest.pt" "$single" \
   "$one/targetmix/g0/checkpoints/latest.pt" "$one/advmix/g0/checkpoints/latest.pt" <<'EOF'
 # Relative L2 distance between the service's and the single-process model,
-# per stage. Data-parallel training averages per-rank losses; their
-# normalisers (positive heatmap cells, objects) are summed over the ranks,
-# but the BatchNorm statistics are per rank, so two ranks agree with one
-# process to a tolerance (measured: 2.3e-2 after stage 1, 4.9e-2 after
-# stage 2; Adam's first steps move every parameter by about the learning
-# rate, so small gradient differences show at full size); one rank agrees
-# exactly.
+# per stage. The two ranks sum their loss normalisers and synchronise their
+# BatchNorm statistics, so stage 1 agrees with one process up to float
+# summation order, amplified by Adam's first steps, which move every
+# parameter by about the learning rate whatever the gradient's size
+# (measured 3.0e-3; 2.3e-2 with per-rank BatchNorm). Stage 2 starts from
+# the cluster's own teacher and its pseudo-labels (thresholded, so a small
+# difference in the teacher flips boxes), hence the looser bound (measured
+# 3.7e-2). One rank agrees exactly.
 import sys, torch
 def weights(path):
     state = torch.load(path, map_location="cpu", weights_only=False)
@@ -104,6 +105,6 @@ single = {"targetmix": sys.argv[2], "advmix": sys.argv[4]}
 for name, two, one in (("targetmix", sys.argv[1], sys.argv[5]), ("advmix", sys.argv[3], sys.argv[6])):
     rel2, rel1 = relative(two, single[name]), relative(one, single[name])
     print(f"{name}: vs single process, relative L2 difference: 2 trainers {rel2:.2e}, 1 trainer {rel1:.2e}")
-    ok = ok and rel2 < 1e-1 and rel1 == 0.0
+    ok = ok and rel2 < (1e-2 if name == "targetmix" else 1e-1) and rel1 == 0.0
 sys.exit(0 if ok else 1)
 EOF

@@ -170,7 +170,7 @@ std::string fraction_tag(double fraction) {
 ExperimentConfig parse_root(const YAML::Node& root, const std::string& where, const std::string& base_dir) {
   const YamlFields f(root, where);
   f.allow_only({"name", "description", "stages", "service", "model", "data", "labels", "stage1", "pseudo_labels",
-                "stage2", "seed", "device", "bf16", "loader_threads", "eval_batch_size", "checkpoint_every_steps",
+                "stage2", "seed", "device", "bf16", "sync_batchnorm", "loader_threads", "eval_batch_size", "checkpoint_every_steps",
                 "min_box_points", "output_dir", "compare"});
   ExperimentConfig c;
   c.source = where;
@@ -194,6 +194,7 @@ ExperimentConfig parse_root(const YAML::Node& root, const std::string& where, co
   c.device = f.text("device", "cpu");
   if (c.device != "cpu" && c.device.rfind("cuda", 0) != 0) f.fail("device", "expected cpu, cuda or cuda:N");
   c.bf16 = f.boolean("bf16", true);
+  c.sync_batchnorm = f.boolean("sync_batchnorm", true);
   c.loader_threads = f.bounded_int("loader_threads", 1, 0, 256);
   c.eval_batch_size = f.bounded_int("eval_batch_size", 4, 1, 4096);
   c.checkpoint_every_steps = f.bounded_int("checkpoint_every_steps", 0, 0);

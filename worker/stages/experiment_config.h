@@ -103,6 +103,10 @@ struct ExperimentConfig {
   std::uint64_t seed = 0;
   std::string device = "cpu";
   bool bf16 = true;
+  // Data-parallel stages (service trainers > 1) synchronise the BatchNorm
+  // statistics across the ranks (model/synced_batch_norm.h); one process
+  // is unaffected.
+  bool sync_batchnorm = true;
   int loader_threads = 1;
   int eval_batch_size = 4;
   int checkpoint_every_steps = 0;
