@@ -50,8 +50,10 @@ std::string read_text(const std::string& path) {
 
 struct Worker {
   std::string name;
+  std::vector<std::string> argv;  // to start it again after a crash
   std::unique_ptr<ChildProcess> process;
   int metrics_port = -1;
+  int restarts = 0;
   bool ended = false;
 };
 
@@ -125,6 +127,7 @@ int run_up(const UpOptions& o) {
     std::vector<std::string> argv{exe, "worker", "augmenter", "--coordinator", coordinator.target(), "--config-root",
                                   config_root};
     if (w.metrics_port >= 0) argv.insert(argv.end(), {"--metrics-port", std::to_string(w.metrics_port)});
+    w.argv = argv;
     w.process = std::make_unique<ChildProcess>(argv);
     workers.push_back(std::move(w));
   }
@@ -137,6 +140,7 @@ int run_up(const UpOptions& o) {
     if (w.metrics_port >= 0) argv.insert(argv.end(), {"--metrics-port", std::to_string(w.metrics_port)});
     if (o.check_parameters) argv.push_back("--check-parameters");
     argv.insert(argv.end(), {"--cuda-device", std::to_string(i)});  // one GPU per trainer (configs with device: cuda)
+    w.argv = argv;
     w.process = std::make_unique<ChildProcess>(argv);
     workers.push_back(std::move(w));
   }
@@ -194,8 +198,17 @@ int run_up(const UpOptions& o) {
       for (auto& w : workers) {
         if (w.ended) continue;
         if (const auto code = w.process->wait_for(std::chrono::milliseconds(0))) {
+          if (w.restarts < o.max_restarts && !g_stop.load()) {
+            ++w.restarts;
+            w.process = std::make_unique<ChildProcess>(w.argv);
+            spdlog::warn("up: {} exited on its own with status {}; started it again (restart {}/{}), pid {}", w.name,
+                         *code, w.restarts, o.max_restarts, w.process->pid());
+            std::cout << w.name << "  restarted  pid " << w.process->pid() << std::endl;
+            continue;
+          }
           w.ended = true;
-          spdlog::error("up: {} exited on its own with status {}; stopping the cluster", w.name, *code);
+          spdlog::error("up: {} exited on its own with status {}{}; stopping the cluster", w.name, *code,
+                        o.max_restarts > 0 ? " after " + std::to_string(w.restarts) + " restart(s)" : "");
           exit_code = 1;
         }
       }
@@ -253,6 +266,9 @@ void add_up_command(CLI::App& app, int& exit_code) {
   cmd->add_option("--config-root", o->config_root, "Folder experiment configs' relative paths resolve in")
       ->capture_default_str();
   cmd->add_flag("--check-parameters", o->check_parameters, "Trainers compare parameter hashes after every step");
+  cmd->add_option("--restarts", o->max_restarts, "Times a worker that exits on its own is started again (0: stop)")
+      ->check(CLI::Range(0, 100))
+      ->capture_default_str();
   cmd->add_option("--submit", o->submit, "Experiment YAML to submit and follow to its end");
   cmd->add_option("--set", o->overrides, "Override a config key of --submit: dotted.key=value (repeatable)");
   cmd->add_option("--timeout", o->timeout_s, "With --submit: seconds before giving up (0: never)")

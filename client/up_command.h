@@ -6,7 +6,7 @@
 //
 //   toda up [--trainers N] [--augmenters M] [--dir DIR] [--port P]
 //           [--metrics-port BASE] [--config-root DIR] [--check-parameters]
-//           [--submit X.yaml [--set key=value ...] [--timeout S]]
+//           [--restarts R] [--submit X.yaml [--set key=value ...] [--timeout S]]
 //
 // /metrics ports: the coordinator on BASE (default 9464, as
 // deploy/prometheus/targets/ expects), augmenters on BASE+1 ... BASE+M,
@@ -17,7 +17,11 @@
 // with 0 only if it SUCCEEDED. Without --submit it runs until Ctrl-C.
 // SIGINT / SIGTERM stop it cleanly: the workers get SIGTERM, are waited for
 // (SIGKILL after a grace period) and reaped, then the coordinator stops.
-// A worker that exits on its own is reported and the cluster goes down.
+// A worker that exits on its own (a crash, a kill) is started again with
+// the same arguments, up to --restarts times per worker (default 2); it
+// registers anew, and the coordinator, which has meanwhile declared the old
+// process lost, runs the interrupted stage's next attempt from its latest
+// checkpoint. Past the limit the cluster goes down.
 #pragma once
 
 #include <CLI/CLI.hpp>
@@ -39,6 +43,7 @@ struct UpOptions {
   std::vector<std::string> overrides;
   int timeout_s = 0;            // with --submit: give up after this many seconds (0: never)
   int grace_s = 15;             // SIGTERM -> SIGKILL
+  int max_restarts = 2;         // per worker; 0: a worker that exits stops the cluster
   std::string toda_binary;      // empty: this executable
 };
 

@@ -155,6 +155,12 @@ add_test(NAME local_cluster_experiment_check
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/scripts/local_cluster_experiment_check.sh"
           "${CMAKE_BINARY_DIR}/bin/toda" "${CMAKE_SOURCE_DIR}" "${_toda_venv_python}")
 set_tests_properties(local_cluster_experiment_check PROPERTIES TIMEOUT 600)
+# A trainer SIGKILLed mid-stage: `toda up` restarts it and the coordinator's
+# next attempt resumes from the registered checkpoint to SUCCEEDED.
+add_test(NAME local_cluster_restart_check
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/scripts/local_cluster_restart_check.sh"
+          "${CMAKE_BINARY_DIR}/bin/toda" "${CMAKE_SOURCE_DIR}")
+set_tests_properties(local_cluster_restart_check PROPERTIES TIMEOUT 600)
 # Debian's prometheus scrapes every process of a `toda up` cluster and
 # promtool checks each /metrics (skips, code 77, without prometheus).
 add_test(NAME prometheus_scrape_check

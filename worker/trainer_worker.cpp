@@ -3,6 +3,7 @@
 #include <ATen/ops/empty.h>
 #include <ATen/ops/tensor.h>
 #include <c10/core/GradMode.h>
+#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 #include <torch/cuda.h>
 #ifdef TODA_WITH_CUDA
@@ -89,7 +90,20 @@ void adopt_checkpoint(const v1::Assignment& a, const std::string& checkpoint_dir
     const std::string dir = std::filesystem::path(in.uri()).parent_path().string();
     std::filesystem::create_directories(checkpoint_dir);
     copy_file(in.uri(), stages::latest_checkpoint_path(checkpoint_dir));
-    copy_file(dir + "/latest.json", checkpoint_dir + "/latest.json");
+    // The previous attempt's latest.json describes its newest checkpoint,
+    // which may be newer than the one the coordinator registered (a rank
+    // died between writing and reporting it): keep its run identity, name
+    // the adopted step.
+    std::ifstream state_in(dir + "/latest.json");
+    nlohmann::json state = nlohmann::json::parse(state_in, nullptr, /*allow_exceptions=*/false);
+    if (!state.is_object()) throw std::runtime_error("resume: " + dir + "/latest.json is missing or not JSON");
+    state["step"] = a.start_step();
+    state["checkpoint"] = std::filesystem::path(in.uri()).filename().string();
+    state.erase("epoch");
+    state.erase("wall_s");  // the training log's time at that step is used instead
+    std::ofstream state_out(checkpoint_dir + "/latest.json", std::ios::trunc);
+    state_out << state.dump(2) << "\n";
+    if (!state_out.flush()) throw std::runtime_error("resume: cannot write " + checkpoint_dir + "/latest.json");
     spdlog::info("trainer: resuming {} at step {} from {}", a.assignment_id(), a.start_step(), in.uri());
     return;
   }
