@@ -253,6 +253,7 @@ TEST(ResultsTable, RoundTripAndClosedGap) {
   toda.nds = 0.55;
   toda.kitti_ap = std::nan("");
   toda.stage_seconds = {{"targetmix", 12.5}};
+  toda.pseudo_boxes_per_frame = 3.25;
   set_closed_gaps(toda, so, oracle);
   ASSERT_TRUE(toda.closed_gap_ap && toda.closed_gap_nds);
   EXPECT_NEAR(*toda.closed_gap_ap, 0.75, 1e-12);  // (0.7 - 0.4) / (0.8 - 0.4)
@@ -271,9 +272,12 @@ TEST(ResultsTable, RoundTripAndClosedGap) {
   EXPECT_DOUBLE_EQ(*back.closed_gap_ap, *toda.closed_gap_ap);
   ASSERT_EQ(back.stage_seconds.size(), 1u);
   EXPECT_DOUBLE_EQ(back.stage_seconds[0].seconds, 12.5);
+  EXPECT_DOUBLE_EQ(*back.pseudo_boxes_per_frame, 3.25);
+  EXPECT_FALSE(row_from_json(nlohmann::json::parse(to_json(so).dump()), "<t>").pseudo_boxes_per_frame);
 
   const std::string table = format_results_table({so, oracle, toda});
-  EXPECT_NE(table.find("| toda | 1% | 70.0 | 55.0 | - | 75.0% | 25.0% |"), std::string::npos) << table;
+  EXPECT_NE(table.find("| toda | 1% | 70.0 | 55.0 | - | 75.0% | 25.0% | 3.25 |"), std::string::npos) << table;
+  EXPECT_NE(table.find("| source_only | 0.0% | 40.0 | 50.0 | 0.0 | - | - | - |"), std::string::npos) << table;
   EXPECT_THROW(row_from_json(nlohmann::json::parse("{\"name\": \"x\"}"), "<t>"), toda::data::DatasetError);
   EXPECT_THROW(row_from_json(nlohmann::json::parse("[1]"), "<t>"), toda::data::DatasetError);
   EXPECT_THROW(load_result_row("/nonexistent/results.json"), toda::data::DatasetError);

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 #include <limits>
 #include <stdexcept>
 
@@ -137,6 +138,15 @@ TEST_F(PseudoLabelling, ArtifactRoundTripAndTeacherUntouched) {
   EXPECT_GT(s.boxes, 0u);
   EXPECT_GE(s.mean_score, 0.3);
   EXPECT_GT(progress_calls, 0u);
+  // The summary beside the artifact says the same.
+  const auto saved = read_pseudo_label_summary(path);
+  ASSERT_TRUE(saved.has_value());
+  EXPECT_EQ(saved->frames, s.frames);
+  EXPECT_EQ(saved->boxes, s.boxes);
+  EXPECT_DOUBLE_EQ(saved->mean_score, s.mean_score);
+  EXPECT_FALSE(read_pseudo_label_summary(dir.path + "/none.todapl").has_value());
+  { std::ofstream(pseudo_label_summary_path(dir.path + "/bad.todapl")) << "{\"frames\": 1}"; }
+  EXPECT_THROW(read_pseudo_label_summary(dir.path + "/bad.todapl"), toda::data::DatasetError);
 
   std::size_t k = 0;
   for (const auto& p : model->parameters()) EXPECT_TRUE(p.detach().equal(before[k++]));

@@ -402,6 +402,8 @@ ResultRow run_experiment(const ExperimentConfig& config, const StageRuntime& run
       run_pseudo_label_stage(config, data, model_checkpoint, pseudo_label_artifact_path(config));
       return pseudo_label_artifact_path(config);
     });
+    if (const auto summary = read_pseudo_label_summary(artifact); summary && summary->frames > 0)
+      row.pseudo_boxes_per_frame = static_cast<double>(summary->boxes) / static_cast<double>(summary->frames);
   }
   if (config.runs(ExperimentStage::kAdvMix)) {
     model_checkpoint = timed(ExperimentStage::kAdvMix, [&] {

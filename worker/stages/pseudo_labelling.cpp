@@ -8,12 +8,15 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <stdexcept>
 #include <utility>
 
+#include "augment/data/dataset.h"
 #include "model/adversarial_gradient.h"
 #include "model/box_decoding.h"
 #include "model/detection_batch.h"
@@ -236,6 +239,21 @@ PseudoLabelSummary write_pseudo_label_artifact(toda::model::CenterPointImpl& tea
   summary.mean_score = summary.boxes > 0 ? score_sum / static_cast<double>(summary.boxes) : 0.0;
   summary.mean_gradient_norm = points > 0 ? grad_norm_sum / static_cast<double>(points) : 0.0;
   summary.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  {
+    const std::string path = pseudo_label_summary_path(artifact_path);
+    const std::string tmp = path + ".partial";
+    std::ofstream out(tmp, std::ios::trunc);
+    out << nlohmann::ordered_json{{"frames", summary.frames},
+                                  {"boxes", summary.boxes},
+                                  {"mean_score", summary.mean_score},
+                                  {"mean_gradient_norm", summary.mean_gradient_norm},
+                                  {"wall_seconds", summary.wall_seconds}}
+               .dump(2)
+        << "\n";
+    out.close();
+    if (!out || std::rename(tmp.c_str(), path.c_str()) != 0)
+      throw toda::data::DatasetError("pseudo-labelling: cannot write " + path);
+  }
   spdlog::info("pseudo-labelling: {} frames, {} pseudo-boxes (mean score {:.3f}), {:.1f} s -> {}", summary.frames,
                summary.boxes, summary.mean_score, summary.wall_seconds, artifact_path);
   if (summary.frames > 0 && summary.boxes == 0) {
@@ -247,6 +265,27 @@ PseudoLabelSummary write_pseudo_label_artifact(toda::model::CenterPointImpl& tea
                  summary.frames, options.filter.keep_threshold);
   }
   return summary;
+}
+
+std::string pseudo_label_summary_path(const std::string& artifact_path) { return artifact_path + ".summary.json"; }
+
+std::optional<PseudoLabelSummary> read_pseudo_label_summary(const std::string& artifact_path) {
+  const std::string path = pseudo_label_summary_path(artifact_path);
+  std::ifstream in(path);
+  if (!in) return std::nullopt;
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+  try {
+    if (!j.is_object()) throw toda::data::DatasetError(path + ": not a JSON object");
+    PseudoLabelSummary s;
+    s.frames = j.at("frames").get<std::size_t>();
+    s.boxes = j.at("boxes").get<std::size_t>();
+    s.mean_score = j.at("mean_score").get<double>();
+    s.mean_gradient_norm = j.at("mean_gradient_norm").get<double>();
+    s.wall_seconds = j.at("wall_seconds").get<double>();
+    return s;
+  } catch (const nlohmann::json::exception& e) {
+    throw toda::data::DatasetError(path + ": malformed pseudo-label summary: " + e.what());
+  }
 }
 
 }  // namespace toda::stages

@@ -29,6 +29,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -74,7 +75,8 @@ struct PseudoLabelSummary {
 };
 
 // The whole pass: labels `frames` in chunks and writes the artifact at
-// `artifact_path` (atomically). `header` fields (experiment, teacher, ...)
+// `artifact_path` (atomically), then its summary beside it
+// (pseudo_label_summary_path). `header` fields (experiment, teacher, ...)
 // go into the artifact's header JSON with the options. `progress(done,
 // total)` is called after every chunk when set.
 PseudoLabelSummary write_pseudo_label_artifact(toda::model::CenterPointImpl& teacher,
@@ -83,5 +85,14 @@ PseudoLabelSummary write_pseudo_label_artifact(toda::model::CenterPointImpl& tea
                                                const std::string& teacher_checkpoint,
                                                const PseudoLabellingOptions& options = {},
                                                const std::function<void(std::size_t, std::size_t)>& progress = {});
+
+// "<artifact>.summary.json": the PseudoLabelSummary of the pass that wrote
+// the artifact (frames, boxes, mean_score, mean_gradient_norm,
+// wall_seconds).
+std::string pseudo_label_summary_path(const std::string& artifact_path);
+// The summary written beside `artifact_path`; std::nullopt when there is
+// none (an artifact from before summaries). A malformed summary throws
+// toda::data::DatasetError naming the file.
+std::optional<PseudoLabelSummary> read_pseudo_label_summary(const std::string& artifact_path);
 
 }  // namespace toda::stages

@@ -61,6 +61,7 @@ nlohmann::ordered_json to_json(const ResultRow& r) {
           {"nds", number_or_null(r.nds)},
           {"kitti_ap3d_r40", number_or_null(r.kitti_ap)},
           {"val_frames", r.val_frames},
+          {"pseudo_boxes_per_frame", optional_number(r.pseudo_boxes_per_frame)},
           {"closed_gap_ap", optional_number(r.closed_gap_ap)},
           {"closed_gap_nds", optional_number(r.closed_gap_nds)},
           {"stage_seconds", times},
@@ -81,6 +82,7 @@ ResultRow row_from_json(const nlohmann::json& j, const std::string& where) {
     r.nds = read_number(j, "nds", where);
     r.kitti_ap = read_number(j, "kitti_ap3d_r40", where);
     r.val_frames = j.value("val_frames", std::size_t{0});
+    r.pseudo_boxes_per_frame = read_optional(j, "pseudo_boxes_per_frame", where);
     r.closed_gap_ap = read_optional(j, "closed_gap_ap", where);
     r.closed_gap_nds = read_optional(j, "closed_gap_nds", where);
     if (j.contains("stage_seconds")) {
@@ -127,13 +129,14 @@ void set_closed_gaps(ResultRow& row, const ResultRow& source_only, const ResultR
 
 std::string format_results_table(const std::vector<ResultRow>& rows) {
   std::ostringstream s;
-  s << "| run | labels | AP | NDS | KITTI AP_3D R40 | closed gap AP | closed gap NDS | wall s |\n"
-    << "|---|---|---|---|---|---|---|---|\n";
+  s << "| run | labels | AP | NDS | KITTI AP_3D R40 | closed gap AP | closed gap NDS | pseudo-boxes / frame | wall s |\n"
+    << "|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& r : rows) {
     s << "| " << r.name << " | " << fixed(r.label_fraction * 100.0, r.label_fraction * 100 < 1 ? 1 : 0) << "% | "
       << fixed(r.ap * 100, 1) << " | " << fixed(r.nds * 100, 1) << " | " << fixed(r.kitti_ap * 100, 1) << " | "
       << (r.closed_gap_ap ? fixed(*r.closed_gap_ap * 100, 1) + "%" : "-") << " | "
-      << (r.closed_gap_nds ? fixed(*r.closed_gap_nds * 100, 1) + "%" : "-") << " | " << fixed(r.total_seconds, 0)
+      << (r.closed_gap_nds ? fixed(*r.closed_gap_nds * 100, 1) + "%" : "-") << " | "
+      << (r.pseudo_boxes_per_frame ? fixed(*r.pseudo_boxes_per_frame, 2) : "-") << " | " << fixed(r.total_seconds, 0)
       << " |\n";
   }
   return s.str();

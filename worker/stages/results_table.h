@@ -5,6 +5,9 @@
 //   ap         nuScenes-style car mAP (mean over 0.5/1/2/4 m), in [0, 1]
 //   nds        nuScenes detection score over the detector's classes
 //   kitti_ap   KITTI-style AP_3D R40 at IoU 0.7 (every object easy)
+//   pseudo-boxes / frame  kept teacher boxes per unlabelled frame (runs
+//              with a pseudo-label stage; unset otherwise): 0 means stage 2
+//              trained on background only
 //   closed gap (value - source_only) / (oracle - source_only), per metric,
 //              when both references are known and the oracle beats
 //              source-only (model/eval/closed_gap.h); unset otherwise.
@@ -36,6 +39,7 @@ struct ResultRow {
   double nds = 0;
   double kitti_ap = 0;
   std::size_t val_frames = 0;
+  std::optional<double> pseudo_boxes_per_frame;
   std::optional<double> closed_gap_ap;
   std::optional<double> closed_gap_nds;
   std::vector<StageTime> stage_seconds;
@@ -53,8 +57,9 @@ void save_result_row(const std::string& path, const ResultRow& row);
 // when the oracle does not beat source-only in a metric.
 void set_closed_gaps(ResultRow& row, const ResultRow& source_only, const ResultRow& oracle);
 
-// A Markdown table: name, labels, AP, NDS, KITTI AP_3D, closed gaps, wall
-// time (AP values in percent, as the paper prints them).
+// A Markdown table: name, labels, AP, NDS, KITTI AP_3D, closed gaps,
+// pseudo-boxes per frame, wall time (AP values in percent, as the paper
+// prints them).
 std::string format_results_table(const std::vector<ResultRow>& rows);
 
 }  // namespace toda::stages
