@@ -32,69 +32,46 @@ target_include_directories(header_hygiene_test SYSTEM PRIVATE "${CMAKE_SOURCE_DI
 
 toda_test(sample_seed_test SOURCES sample_seed_test.cpp LIBS toda_augment)
 
-# Tests of the data layer (tests/data/) and of the augmentations
-# (tests/augment/), one executable per <unit>_test.cpp, each linked against
-# toda_augment alone (no LibTorch, no gRPC).
-file(GLOB _toda_data_tests CONFIGURE_DEPENDS
-  "${CMAKE_CURRENT_SOURCE_DIR}/data/*_test.cpp"
-  "${CMAKE_CURRENT_SOURCE_DIR}/augment/*_test.cpp")
-foreach(_src IN LISTS _toda_data_tests)
-  get_filename_component(_name "${_src}" NAME_WE)
-  toda_test(${_name} SOURCES "${_src}" LIBS toda_augment)
-  target_compile_definitions(${_name} PRIVATE TODA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-endforeach()
-# Metric tests (tests/eval/): toda_eval alone, no LibTorch.
-file(GLOB _toda_eval_tests CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/eval/*_test.cpp")
-foreach(_src IN LISTS _toda_eval_tests)
-  get_filename_component(_name "${_src}" NAME_WE)
-  toda_test(${_name} SOURCES "${_src}" LIBS toda_eval)
-  target_compile_definitions(${_name} PRIVATE TODA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-endforeach()
-# Detector tests (tests/model/): toda_model, with the shared LibTorch PCH.
-file(GLOB _toda_model_tests CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/model/*_test.cpp")
-foreach(_src IN LISTS _toda_model_tests)
-  get_filename_component(_name "${_src}" NAME_WE)
-  toda_test(${_name} SOURCES "${_src}" LIBS toda_model)
-  target_compile_definitions(${_name} PRIVATE TODA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-  toda_use_torch_pch(${_name})
-endforeach()
-# Stage-logic tests (tests/stages/): toda_stages, with the LibTorch PCH.
-file(GLOB _toda_stages_tests CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/stages/*_test.cpp")
-foreach(_src IN LISTS _toda_stages_tests)
-  get_filename_component(_name "${_src}" NAME_WE)
-  toda_test(${_name} SOURCES "${_src}" LIBS toda_stages)
-  target_compile_definitions(${_name} PRIVATE TODA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-  toda_use_torch_pch(${_name})
-endforeach()
-# Worker tests (tests/worker/): toda_worker (LibTorch, c10d, the data plane)
-# and toda_client (child processes); multi-rank tests start the binary again.
-file(GLOB _toda_worker_tests CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/worker/*_test.cpp")
-foreach(_src IN LISTS _toda_worker_tests)
-  get_filename_component(_name "${_src}" NAME_WE)
-  toda_test(${_name} SOURCES "${_src}" LIBS toda_worker toda_client)
-  target_compile_definitions(${_name} PRIVATE TODA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-  toda_use_torch_pch(${_name})
-endforeach()
-# Client tests (tests/client/): toda_client, no LibTorch. The pipeline's
-# determinism test runs the `toda` binary, so it waits for it.
-file(GLOB _toda_client_tests CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/client/*_test.cpp")
-foreach(_src IN LISTS _toda_client_tests)
-  get_filename_component(_name "${_src}" NAME_WE)
-  toda_test(${_name} SOURCES "${_src}" LIBS toda_client)
-  target_compile_definitions(${_name} PRIVATE TODA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-endforeach()
+# toda_glob_tests(DIRS d... LIBS l... [TORCH_PCH]): one toda_test per
+# <d>/*_test.cpp, linked against LIBS, with TODA_SOURCE_DIR defined (the
+# fixtures live in the source tree) and the shared LibTorch PCH if asked.
+function(toda_glob_tests)
+  cmake_parse_arguments(G "TORCH_PCH" "" "DIRS;LIBS" ${ARGN})
+  set(_globs "")
+  foreach(_dir IN LISTS G_DIRS)
+    list(APPEND _globs "${CMAKE_CURRENT_SOURCE_DIR}/${_dir}/*_test.cpp")
+  endforeach()
+  file(GLOB _sources CONFIGURE_DEPENDS ${_globs})
+  foreach(_src IN LISTS _sources)
+    get_filename_component(_name "${_src}" NAME_WE)
+    toda_test(${_name} SOURCES "${_src}" LIBS ${G_LIBS})
+    target_compile_definitions(${_name} PRIVATE TODA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+    if(G_TORCH_PCH)
+      toda_use_torch_pch(${_name})
+    endif()
+  endforeach()
+endfunction()
+
+# The data layer and the augmentations: toda_augment alone (no LibTorch, no gRPC).
+toda_glob_tests(DIRS data augment LIBS toda_augment)
+# The metrics: toda_eval alone, no LibTorch.
+toda_glob_tests(DIRS eval LIBS toda_eval)
+# The detector.
+toda_glob_tests(DIRS model LIBS toda_model TORCH_PCH)
+# The stage logic.
+toda_glob_tests(DIRS stages LIBS toda_stages TORCH_PCH)
+# The workers: toda_worker (LibTorch, c10d, the data plane) and toda_client
+# (child processes); multi-rank tests start the binary again.
+toda_glob_tests(DIRS worker LIBS toda_worker toda_client TORCH_PCH)
+# The client, no LibTorch. The pipeline's determinism test runs the `toda`
+# binary, so it waits for it.
+toda_glob_tests(DIRS client LIBS toda_client)
 if(TARGET pipeline_determinism_test)
   add_dependencies(pipeline_determinism_test toda)
 endif()
-# Coordinator tests (tests/server/): real gRPC on loopback and real SQLite
-# files; toda_client for the control CLI (listed first: its commands call
-# into toda_server).
-file(GLOB _toda_server_tests CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/server/*_test.cpp")
-foreach(_src IN LISTS _toda_server_tests)
-  get_filename_component(_name "${_src}" NAME_WE)
-  toda_test(${_name} SOURCES "${_src}" LIBS toda_client toda_server ${TODA_YAML_TARGET})
-  target_compile_definitions(${_name} PRIVATE TODA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-endforeach()
+# The coordinator: real gRPC on loopback and real SQLite files; toda_client
+# for the control CLI (listed first: its commands call into toda_server).
+toda_glob_tests(DIRS server LIBS toda_client toda_server ${TODA_YAML_TARGET})
 toda_test(rendezvous_test SOURCES rendezvous_test.cpp LIBS toda_server)
 toda_test(tensor_codec_test SOURCES tensor_codec_test.cpp LIBS toda_worker)
 toda_test(grpc_tensor_test SOURCES grpc_tensor_test.cpp LIBS toda_worker toda_test_proto)
