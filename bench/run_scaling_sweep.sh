@@ -14,7 +14,9 @@
 #        data wait D s ...; exposed all-reduce X s ...`) gives samples/s =
 #        N*W*B / max_r T, the efficiency samples/s(W) / (W * samples/s(1)),
 #        and the step split (rank means): exposed all-reduce X/T, data wait
-#        D/T, compute = 1 - both (the line carries no compute time);
+#        D/T, compute = 1 - both (the line carries no compute time), and
+#        the steady step: the slowest rank's median step time after its
+#        warm-up steps (`steady step S ms`);
 #   (ii) bench/worker/allreduce_bench at W: plain all-reduce vs the bucketed
 #        gradient all-reduce of the detector, exposed wait after a real
 #        backward, and bit-identical parameters after the steps.
@@ -124,6 +126,10 @@ EOF
   read -r steps_done sps step_ms ar_pct wait_pct compute_pct < <(printf '%s\n' "$summary" | awk -v W="$w" -v B="$batch" '
     { steps = $2; if ($3 > wall) wall = $3; ar += $5 / $3; dw += $4 / $3; n++; ms += 1000 * $3 / $2 }
     END { ar /= n; dw /= n; printf "%d %.4f %.1f %.1f %.1f %.1f\n", steps, steps * W * B / wall, ms / n, 100 * ar, 100 * dw, 100 * (1 - ar - dw) }')
+  # The slowest rank's median step after warm-up (the summary's "steady step").
+  steady_ms=$(grep -o 'trainer: rank [0-9]* targetmix: .*steady step [0-9.]* ms' "$log" |
+    sed -E 's/.*steady step ([0-9.]+) ms.*/\1/' | sort -g | tail -1)
+  steady_ms=${steady_ms:-n/a}
   [[ -n "$base_sps" ]] || base_sps=$(awk -v s="$sps" -v W="$w" 'BEGIN { printf "%.6f", s / W }')
   eff=$(awk -v s="$sps" -v W="$w" -v b="$base_sps" 'BEGIN { printf "%.1f %%", 100 * s / (W * b) }')
 
@@ -145,13 +151,13 @@ EOF
   else
     plain=n/a; bucketed=n/a; b_exposed=n/a; ident=n/a; status=1
   fi
-  rows+=("| $w | $(( w * batch )) | $steps_done | $(printf '%.3f' "$sps") | $eff | $step_ms | $compute_pct % | $ar_pct % | $wait_pct % | $plain | $bucketed | $b_exposed | $ident |")
+  rows+=("| $w | $(( w * batch )) | $steps_done | $(printf '%.3f' "$sps") | $eff | $step_ms | $steady_ms | $compute_pct % | $ar_pct % | $wait_pct % | $plain | $bucketed | $b_exposed | $ident |")
 done
 
 echo "Card: $card. Date: $(date -u '+%Y-%m-%d %H:%M UTC'). Backend: $backend, per-GPU batch $batch."
 echo "Command: \`$command_line\`"
 echo
-echo "| W | global batch | steps | samples/s | efficiency | step ms | compute | exposed all-reduce | data wait | plain busbw GB/s ($(( bench_bytes >> 20 )) MiB) | bucketed busbw GB/s | bench exposed all-reduce | params identical |"
-echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+echo "| W | global batch | steps | samples/s | efficiency | step ms | steady step ms | compute | exposed all-reduce | data wait | plain busbw GB/s ($(( bench_bytes >> 20 )) MiB) | bucketed busbw GB/s | bench exposed all-reduce | params identical |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 for r in "${rows[@]}"; do echo "$r"; done
 exit "$status"

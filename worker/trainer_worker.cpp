@@ -10,6 +10,7 @@
 #include <c10/cuda/CUDACachingAllocator.h>
 #endif
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -190,10 +191,12 @@ class TrainingRun {
       const double wall = out.summary.wall_seconds > 0 ? out.summary.wall_seconds : 1e-9;
       spdlog::info(
           "trainer: rank {} {}: {} steps in {:.1f} s; stream {:.2f} MB/s, {:.2f} batches/s; data wait {:.1f} s "
-          "({:.1f} % of the wall time); exposed all-reduce {:.2f} s ({:.1f} %)",
+          "({:.1f} % of the wall time); exposed all-reduce {:.2f} s ({:.1f} %); steady step {:.1f} ms (median "
+          "after {} warm-up steps)",
           a_.rank(), stages::to_string(stage_), out.summary.steps_done - out.summary.resumed_from_step, wall,
           static_cast<double>(st.bytes) / 1e6 / wall, static_cast<double>(st.batches) / wall, st.wait_seconds,
-          100.0 * st.wait_seconds / wall, allreduce_total_, 100.0 * allreduce_total_ / wall);
+          100.0 * st.wait_seconds / wall, allreduce_total_, 100.0 * allreduce_total_ / wall,
+          1e3 * steady_step_seconds(), warmup_steps());
     }
     buckets_.reset();
     samples_->stop();
@@ -206,9 +209,23 @@ class TrainingRun {
   }
 
  private:
+  // The first steps carry one-time costs (CUDA kernels' first launches and
+  // autotuning, the allocator, the streams' first batches): the steady step
+  // time is the median over the steps after them.
+  std::size_t warmup_steps() const { return std::min<std::size_t>(3, step_durations_.size() / 2); }
+  double steady_step_seconds() const {
+    std::vector<double> steady(step_durations_.begin() + static_cast<std::ptrdiff_t>(warmup_steps()),
+                               step_durations_.end());
+    if (steady.empty()) return 0.0;
+    std::nth_element(steady.begin(), steady.begin() + static_cast<std::ptrdiff_t>(steady.size() / 2), steady.end());
+    return steady[steady.size() / 2];
+  }
+
   void on_step(const stages::StepProgress& p) {
     const auto now = Clock::now();
-    m_.step_seconds.Observe(std::chrono::duration<double>(now - last_step_).count());
+    const double seconds = std::chrono::duration<double>(now - last_step_).count();
+    m_.step_seconds.Observe(seconds);
+    step_durations_.push_back(seconds);
     last_step_ = now;
     m_.loss.Set(p.loss.total);
     m_.step.Set(static_cast<double>(p.step));
@@ -310,6 +327,7 @@ class TrainingRun {
   Clock::time_point last_report_{};
   double last_wait_ = 0;
   double allreduce_total_ = 0;
+  std::vector<double> step_durations_;  // wall time of each step of this run
 };
 
 AssignmentOutcome run_stage(WorkerSession& session, const v1::Assignment& a, const TrainerWorkerOptions& o,
