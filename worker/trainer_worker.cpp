@@ -239,10 +239,11 @@ class TrainingRun {
     }
     m_.gpu_memory_bytes.Set(gpu_memory_bytes(config_.device));
     if (o_.check_parameters) check_parameters(p.step);
-    if (a_.rank() == 0 && config_.checkpoint_every_steps > 0 && p.step > 1 &&
-        (p.step - 1) % config_.checkpoint_every_steps == 0) {
-      const std::string path = stages::checkpoint_path(a_.output_dir() + "/checkpoints", p.step - 1);
-      if (std::ifstream(path).good()) pending_.push_back(artifact(v1::ARTIFACT_KIND_CHECKPOINT, path, p.step - 1, false));
+    // The trainer writes a step's checkpoint before reporting the step.
+    if (a_.rank() == 0 && config_.checkpoint_every_steps > 0 && p.step % config_.checkpoint_every_steps == 0 &&
+        p.step < p.total_steps) {
+      const std::string path = stages::checkpoint_path(a_.output_dir() + "/checkpoints", p.step);
+      if (std::ifstream(path).good()) pending_.push_back(artifact(v1::ARTIFACT_KIND_CHECKPOINT, path, p.step, false));
     }
     last_progress_ = p;
     if (stop_requested(o_)) throw Aborted("the worker is stopping");

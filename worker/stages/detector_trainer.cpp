@@ -269,13 +269,14 @@ TrainingSummary train_detector(toda::model::CenterPointImpl& model, const Sample
     progress.eta_seconds = elapsed / static_cast<double>(done - start_step) * static_cast<double>(total_steps - done);
     progress.loss = std::move(report);
     if (log) log->write_step(options.stage, input.epoch, done, progress.loss, wall_offset + elapsed);
-    display.update(progress);
-    if (callbacks.progress) callbacks.progress(progress);
     summary.last_loss = progress.loss;
     summary.steps_done = done;
-
+    // The step's checkpoint is on disk before the progress callback runs, so
+    // the service can register it at once (a retry resumes from it).
     if (options.checkpoint_every_steps > 0 && done % options.checkpoint_every_steps == 0 && done < total_steps)
       save(done);
+    display.update(progress);
+    if (callbacks.progress) callbacks.progress(progress);
     if (done % per_epoch == 0) {
       const std::uint64_t epochs_done = static_cast<std::uint64_t>(done / per_epoch);
       const bool last_epoch = done == total_steps;

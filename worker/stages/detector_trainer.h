@@ -98,7 +98,9 @@ using ProgressCallback = std::function<void(const StepProgress&)>;
 using Evaluator = std::function<DetectionEvaluation(toda::model::CenterPointImpl& model, std::uint64_t epochs_done)>;
 
 struct TrainerCallbacks {
-  ProgressCallback progress;  // in addition to the progress display
+  // After every step, in addition to the progress display; the step's
+  // checkpoint (checkpoint_every_steps) is already written when it runs.
+  ProgressCallback progress;
   Evaluator evaluate;         // empty: no evaluations
 };
 
