@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/bench_cli.h"
 #include "augment/data/synth/frame_synthesizer.h"
 #include "augment/data/synth/synth_config.h"
 #include "augment/intensity_normalization.h"
@@ -47,23 +48,16 @@ struct Args {
 
 Args parse(int argc, char** argv) {
   Args a;
-  for (int i = 1; i < argc; ++i) {
-    const std::string k = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) throw std::invalid_argument(k + " needs a value");
-      return argv[++i];
-    };
-    if (k == "--model") a.model = value();
-    else if (k == "--benchmark") a.benchmark = value();
-    else if (k == "--domain") a.domain = value();
-    else if (k == "--batch-size") a.batch_size = std::stoi(value());
-    else if (k == "--steps") a.steps = std::stoi(value());
-    else if (k == "--warmup") a.warmup = std::stoi(value());
-    else if (k == "--no-bf16") a.bf16 = false;
-    else if (k == "--cpu") a.cpu = true;
-    else if (k == "--write-batch") a.write_batch = value();
-    else throw std::invalid_argument("unknown option " + k);
-  }
+  CLI::App app{"train_step_bench: samples/s of one CenterPoint-pillar training step", "train_step_bench"};
+  toda::bench::add_scan_options(app, a.model, a.benchmark);
+  app.add_option("--domain", a.domain, "the benchmark's domain the scans come from");
+  app.add_option("--batch-size", a.batch_size, "frames per step");
+  app.add_option("--steps", a.steps, "timed steps");
+  app.add_option("--warmup", a.warmup, "untimed steps first");
+  app.add_flag("!--no-bf16", a.bf16, "fp32 on the GPU (default: bf16 autocast)");
+  app.add_flag("--cpu", a.cpu, "run on the CPU even where CUDA is available");
+  app.add_option("--write-batch", a.write_batch, "write the batch for the PyTorch-eager peer");
+  toda::bench::parse_bench_args(app, argc, argv);
   if (a.batch_size < 1 || a.steps < 1 || a.warmup < 0) throw std::invalid_argument("bad sizes");
   return a;
 }

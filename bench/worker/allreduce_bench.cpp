@@ -43,6 +43,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/bench_cli.h"
 #include "augment/data/synth/frame_synthesizer.h"
 #include "augment/data/synth/synth_config.h"
 #include "augment/intensity_normalization.h"
@@ -76,25 +77,18 @@ struct Args {
 
 Args parse(int argc, char** argv) {
   Args a;
-  for (int i = 1; i < argc; ++i) {
-    const std::string k = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) throw std::invalid_argument(k + " needs a value");
-      return argv[++i];
-    };
-    if (k == "--rank") a.rank = std::stoi(value());
-    else if (k == "--world-size") a.world_size = std::stoi(value());
-    else if (k == "--port") a.port = std::stoi(value());
-    else if (k == "--backend") a.backend = value();
-    else if (k == "--bytes") a.bytes = std::stoll(value());
-    else if (k == "--iters") a.iters = std::stoi(value());
-    else if (k == "--warmup") a.warmup = std::stoi(value());
-    else if (k == "--steps") a.steps = std::stoi(value());
-    else if (k == "--batch-size") a.batch_size = std::stoi(value());
-    else if (k == "--model") a.model = value();
-    else if (k == "--benchmark") a.benchmark = value();
-    else throw std::invalid_argument("unknown option " + k);
-  }
+  CLI::App app{"allreduce_bench: data-parallel collectives over Gloo or NCCL", "allreduce_bench"};
+  app.add_option("--rank", a.rank, "this process's rank (set by the launcher)");
+  app.add_option("--world-size", a.world_size, "ranks to launch");
+  app.add_option("--port", a.port, "the rendezvous port (set by the launcher)");
+  app.add_option("--backend", a.backend, "gloo | nccl");
+  app.add_option("--bytes", a.bytes, "plain all-reduce size (default: 1 GiB on NCCL, 16 MiB on Gloo)");
+  app.add_option("--iters", a.iters, "timed iterations");
+  app.add_option("--warmup", a.warmup, "untimed iterations first");
+  app.add_option("--steps", a.steps, "optimizer steps before the parameter check");
+  app.add_option("--batch-size", a.batch_size, "frames per rank and step");
+  toda::bench::add_scan_options(app, a.model, a.benchmark);
+  toda::bench::parse_bench_args(app, argc, argv);
   worker::parse_collective_backend(a.backend);  // throws on a bad name
   if (a.world_size < 1 || a.world_size > 64) throw std::invalid_argument("--world-size must be in [1, 64]");
   if (a.rank >= a.world_size) throw std::invalid_argument("--rank must be in [0, world size)");

@@ -44,10 +44,10 @@ int run_train(const TrainCommandOptions& o) {
   stages::TrainConfig config = stages::load_train_config(o.config);
   if (!o.device.empty()) config.trainer.device = o.device;
   if (o.epochs > 0) config.trainer.epochs = o.epochs;
-  if (!o.train_root.empty()) config.train.location.root = o.train_root;
+  if (!o.train_root.empty()) stages::set_dataset_root(config.train, o.train_root);
   if (!o.val_root.empty()) {
     if (!config.val) throw std::invalid_argument("--val-root: " + o.config + " has no val split");
-    config.val->location.root = o.val_root;
+    stages::set_dataset_root(*config.val, o.val_root);
   }
   if (o.train_limit >= 0) config.train.limit = static_cast<std::size_t>(o.train_limit);
   if (o.val_limit >= 0 && config.val) config.val->limit = static_cast<std::size_t>(o.val_limit);

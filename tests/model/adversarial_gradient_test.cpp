@@ -21,6 +21,8 @@
 #include <string>
 #include <vector>
 
+#include "small_detector_config.h"
+
 namespace toda::model {
 namespace {
 
@@ -32,20 +34,8 @@ const auto* const kSingleThread = ::testing::AddGlobalTestEnvironment(new Single
 
 // 64 x 64 pillars of 0.4 m; head cells of 0.8 m.
 DetectorConfig small_config() {
-  DetectorConfig c;
-  c.name = "adversarial";
-  c.point_cloud_range = {-12.8f, -12.8f, -2.f, 12.8f, 12.8f, 4.f};
-  c.encoder.pillar_size = {0.4f, 0.4f};
-  c.encoder.filters = {16, 16};
-  c.backbone.layer_nums = {1, 1};
-  c.backbone.layer_strides = {2, 2};
-  c.backbone.num_filters = {16, 16};
-  c.backbone.upsample_strides = {1, 2};
-  c.backbone.num_upsample_filters = {8, 8};
-  c.head.shared_conv_channels = 16;
-  c.head.head_conv_channels = 16;
-  c.targets.out_size_factor = 2;
-  return c;
+  return testing::small_detector_config(
+      "adversarial", {.encoder = 16, .backbone_block1 = 16, .backbone_block2 = 16, .upsample = 8, .head = 16});
 }
 
 // frame, x, y, z, intensity: `n` points filling a car-sized box at (x, y)

@@ -18,6 +18,8 @@
 #include <string>
 #include <vector>
 
+#include "small_detector_config.h"
+
 namespace toda::model {
 namespace {
 
@@ -28,22 +30,8 @@ class SingleThread : public ::testing::Environment {
 const auto* const kSingleThread = ::testing::AddGlobalTestEnvironment(new SingleThread);
 
 DetectorConfig small_config() {
-  DetectorConfig c;
-  c.name = "training";
-  c.point_cloud_range = {-12.8f, -12.8f, -2.f, 12.8f, 12.8f, 4.f};
-  c.encoder.pillar_size = {0.4f, 0.4f};
-  c.encoder.filters = {16, 16};
-  c.backbone.layer_nums = {1, 1};
-  c.backbone.layer_strides = {2, 2};
-  c.backbone.num_filters = {16, 32};
-  c.backbone.upsample_strides = {1, 2};
-  c.backbone.num_upsample_filters = {16, 16};
-  c.head.shared_conv_channels = 16;
-  c.head.head_conv_channels = 16;
-  c.targets.out_size_factor = 2;
-  c.loss.code_weights = {1, 1, 1, 1, 1, 1, 0.2, 0.2};
-  c.optimizer.lr = 3e-3;
-  return c;
+  return testing::small_training_config(
+      "training", {.encoder = 16, .backbone_block1 = 16, .backbone_block2 = 32, .upsample = 16, .head = 16});
 }
 
 // Two frames, each with points filling two car boxes and a flat ground.

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "../model/small_detector_config.h"
 #include "model/centerpoint.h"
 
 namespace toda::stages {
@@ -156,19 +157,7 @@ TEST(DetectorEvaluation, RejectsBadInput) {
 
 TEST(DetectorEvaluation, BatchingChangesNoPrediction) {
   at::set_num_threads(1);
-  model::DetectorConfig c;
-  c.name = "eval_test";
-  c.point_cloud_range = {-12.8f, -12.8f, -2.f, 12.8f, 12.8f, 4.f};
-  c.encoder.pillar_size = {0.4f, 0.4f};
-  c.encoder.filters = {8, 8};
-  c.backbone.layer_nums = {1, 1};
-  c.backbone.layer_strides = {2, 2};
-  c.backbone.num_filters = {8, 16};
-  c.backbone.upsample_strides = {1, 2};
-  c.backbone.num_upsample_filters = {8, 8};
-  c.head.shared_conv_channels = 8;
-  c.head.head_conv_channels = 8;
-  c.targets.out_size_factor = 2;
+  model::DetectorConfig c = model::testing::small_detector_config("eval_test", {});
   c.post_process.score_threshold = 0.0;  // an untrained head: keep whatever it scores
   at::manual_seed(3);
   model::CenterPoint net(c);

@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "../model/small_detector_config.h"
 #include "augment/data/dataset.h"
 #include "model/checkpoint.h"
 #include "worker/stages/sample_order.h"
@@ -49,24 +50,7 @@ struct Scratch {
   std::string path;
 };
 
-model::DetectorConfig small_config() {
-  model::DetectorConfig c;
-  c.name = "trainer_test";
-  c.point_cloud_range = {-12.8f, -12.8f, -2.f, 12.8f, 12.8f, 4.f};
-  c.encoder.pillar_size = {0.4f, 0.4f};
-  c.encoder.filters = {8, 8};
-  c.backbone.layer_nums = {1, 1};
-  c.backbone.layer_strides = {2, 2};
-  c.backbone.num_filters = {8, 16};
-  c.backbone.upsample_strides = {1, 2};
-  c.backbone.num_upsample_filters = {8, 8};
-  c.head.shared_conv_channels = 8;
-  c.head.head_conv_channels = 8;
-  c.targets.out_size_factor = 2;
-  c.loss.code_weights = {1, 1, 1, 1, 1, 1, 0.2, 0.2};
-  c.optimizer.lr = 3e-3;
-  return c;
-}
+model::DetectorConfig small_config() { return model::testing::small_training_config("trainer_test", {}); }
 
 // Frame i: a ground plane and one or two cars filled with points.
 data::Frame make_frame(int i) {

@@ -82,6 +82,31 @@ TEST(TrainConfig, ReadsEveryKey) {
   EXPECT_EQ(metrics_path_of(c), "/base/configs/train/out/run/metrics.json");
 }
 
+TEST(TrainConfig, ANuScenesSplitFileResolvesAgainstItsDataroot) {
+  const std::string text =
+      "model: m.yaml\n"
+      "train: {format: nuscenes, root: data/tgt, split: splits/train.txt}\n"
+      "val: {format: nuscenes, root: data/tgt, split: /abs/val.txt}\n"
+      "output_dir: out\n";
+  const TrainConfig c = parse_train_config_text(text, "cfg.yaml", "/base");
+  EXPECT_EQ(c.train.location.root, "/base/data/tgt");
+  EXPECT_EQ(c.train.location.split, "/base/data/tgt/splits/train.txt");
+  ASSERT_TRUE(c.val.has_value());
+  EXPECT_EQ(c.val->location.split, "/abs/val.txt");
+  // A --train-root override carries the relative split file to the new root.
+  DatasetSpec moved = c.train;
+  set_dataset_root(moved, "/elsewhere/tgt");
+  EXPECT_EQ(moved.location.root, "/elsewhere/tgt");
+  EXPECT_EQ(moved.location.split, "/elsewhere/tgt/splits/train.txt");
+  DatasetSpec absolute = *c.val;
+  set_dataset_root(absolute, "/elsewhere/tgt");
+  EXPECT_EQ(absolute.location.split, "/abs/val.txt");
+  // A KITTI split is a name (ImageSets/<split>.txt), never a path.
+  const TrainConfig k = parse_train_config_text(
+      "model: m.yaml\ntrain: {format: kitti, root: kitti, split: val}\noutput_dir: out\n", "cfg.yaml", "/base");
+  EXPECT_EQ(k.train.location.split, "val");
+}
+
 TEST(TrainConfig, HasDefaults) {
   const TrainConfig c = parse_train_config_text(
       "model: m.yaml\ntrain: {format: kitti, root: k, split: train}\noutput_dir: o\n", "cfg.yaml", "/b");

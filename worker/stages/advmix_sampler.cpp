@@ -10,6 +10,7 @@
 #include "augment/pipeline_sample.h"
 #include "augment/random_draws.h"
 #include "augment/sample_seed.h"
+#include "worker/stages/nonempty_sample.h"
 
 namespace toda::stages {
 namespace {
@@ -19,7 +20,6 @@ using toda::augment::OpConfig;
 using toda::augment::OpType;
 using toda::augment::PipelineConfig;
 
-constexpr int kMaxEmptyAttempts = 8;
 
 void drop_ops(PipelineConfig& config, OpType type) {
   config.ops.erase(std::remove_if(config.ops.begin(), config.ops.end(),
@@ -151,10 +151,9 @@ toda::augment::SampleInputs AdvMixSampler::inputs(std::uint64_t epoch, std::uint
 
 toda::data::Frame AdvMixSampler::run_view(const toda::augment::AugmentPipeline& pipeline, std::uint64_t epoch,
                                           std::uint64_t index) const {
-  for (int attempt = 0; attempt < kMaxEmptyAttempts; ++attempt) {
-    const toda::augment::SampleKey key{options_.seed, epoch, index + static_cast<std::uint64_t>(attempt) * size()};
+  return redraw_until_nonempty("AdvMix", pipeline.config().origin, epoch, index, size(), [&](std::uint64_t draw) {
+    const toda::augment::SampleKey key{options_.seed, epoch, draw};
     toda::augment::PipelineResult result = pipeline.run(inputs(epoch, index), key);
-    if (result.sample.frame.points.size() == 0) continue;
     Eigen::Matrix4d forward = Eigen::Matrix4d::Identity();
     for (const auto& t : result.trace) {
       if (t.slot == InputSlot::kPrimary && t.transform) forward = similarity_of(*t.transform) * forward;
@@ -162,10 +161,7 @@ toda::data::Frame AdvMixSampler::run_view(const toda::augment::AugmentPipeline& 
     toda::data::Frame frame = std::move(result.sample.frame);
     frame.pose.matrix() = forward.inverse();
     return frame;
-  }
-  throw std::runtime_error("AdvMix sample " + std::to_string(index) + " of epoch " + std::to_string(epoch) + " (" +
-                           pipeline.config().origin + ") came out empty " + std::to_string(kMaxEmptyAttempts) +
-                           " times");
+  });
 }
 
 toda::data::Frame AdvMixSampler::sample(std::uint64_t epoch, std::uint64_t index) const {

@@ -17,13 +17,6 @@ namespace {
 
 using toda::data::synth::YamlFields;
 
-std::string resolve(const std::string& base_dir, const std::string& path) {
-  if (path.empty()) return path;
-  const std::filesystem::path p(path);
-  if (p.is_absolute() || base_dir.empty()) return path;
-  return (std::filesystem::path(base_dir) / p).lexically_normal().string();
-}
-
 std::string parent_of(const std::string& path) {
   const std::string parent = std::filesystem::path(path).parent_path().string();
   return parent.empty() ? "." : parent;
@@ -44,7 +37,7 @@ YAML::Node with_bases(YAML::Node doc, const std::string& where, const std::strin
                       std::vector<std::string>& chain) {
   if (!doc.IsMap()) throw toda::data::DatasetError(where + ": an experiment config must be a YAML map");
   if (!doc["base"]) return doc;
-  const std::string base_path = resolve(base_dir, doc["base"].as<std::string>());
+  const std::string base_path = resolve_config_path(base_dir, doc["base"].as<std::string>());
   if (std::find(chain.begin(), chain.end(), base_path) != chain.end()) {
     throw std::invalid_argument(where + ": base chain loops back to " + base_path);
   }
@@ -109,30 +102,6 @@ std::uint64_t seed_value(const YamlFields& f, const std::string& key, std::uint6
   return static_cast<std::uint64_t>(v);
 }
 
-DatasetSpec dataset_spec(const YamlFields& parent, const std::string& key, const std::string& base_dir) {
-  const YamlFields f = parent.map(key);
-  f.allow_only({"format", "root", "split", "version", "limit"});
-  DatasetSpec spec;
-  try {
-    spec.location.kind = toda::data::parse_dataset_kind(f.text("format"));
-  } catch (const std::invalid_argument&) {
-    f.fail("format", "expected kitti, nuscenes or waymo, got '" + f.text("format") + "'");
-  }
-  spec.location.root = resolve(base_dir, f.text("root"));
-  if (spec.location.root.empty()) f.fail("root", "must not be empty");
-  spec.location.split = f.text("split", "");
-  // A nuScenes split is a file of scene names, relative to the dataroot.
-  if (spec.location.kind == toda::data::DatasetKind::kNuScenes && !spec.location.split.empty() &&
-      spec.location.split != "all") {
-    spec.location.split = resolve(spec.location.root, spec.location.split);
-  }
-  spec.location.version = f.text("version", "");
-  const std::int64_t limit = f.integer("limit", 0);
-  if (limit < 0) f.fail("limit", "must not be negative");
-  spec.limit = static_cast<std::size_t>(limit);
-  return spec;
-}
-
 StageTraining stage_training(const YamlFields& f) {
   StageTraining t;
   t.epochs = f.bounded_int("epochs", 1, 1, 100000);
@@ -176,13 +145,13 @@ ExperimentConfig parse_root(const YAML::Node& root, const std::string& where, co
   c.source = where;
   c.name = f.text("name", std::filesystem::path(where).stem().string());
   c.description = f.text("description", "");
-  c.model_config = resolve(base_dir, f.text("model"));
+  c.model_config = resolve_config_path(base_dir, f.text("model"));
 
   const YamlFields data = f.map("data");
   data.allow_only({"source", "target_train", "target_val"});
-  if (data.has("source") && !data.node("source").IsNull()) c.source_data = dataset_spec(data, "source", base_dir);
-  c.target_train = dataset_spec(data, "target_train", base_dir);
-  c.target_val = dataset_spec(data, "target_val", base_dir);
+  if (data.has("source") && !data.node("source").IsNull()) c.source_data = parse_dataset_spec(data, "source", base_dir);
+  c.target_train = parse_dataset_spec(data, "target_train", base_dir);
+  c.target_val = parse_dataset_spec(data, "target_val", base_dir);
 
   const YamlFields labels = f.map("labels");
   labels.allow_only({"fraction", "seed", "split_file"});
@@ -199,10 +168,10 @@ ExperimentConfig parse_root(const YAML::Node& root, const std::string& where, co
   c.eval_batch_size = f.bounded_int("eval_batch_size", 4, 1, 4096);
   c.checkpoint_every_steps = f.bounded_int("checkpoint_every_steps", 0, 0);
   c.min_box_points = f.bounded_int("min_box_points", 1, 0);
-  c.output_dir = resolve(base_dir, f.text("output_dir"));
+  c.output_dir = resolve_config_path(base_dir, f.text("output_dir"));
   if (c.output_dir.empty()) f.fail("output_dir", "must not be empty");
   c.label_split_file = labels.has("split_file")
-                           ? resolve(base_dir, labels.text("split_file"))
+                           ? resolve_config_path(base_dir, labels.text("split_file"))
                            : parent_of(c.output_dir) + "/splits/target_" + fraction_tag(c.label_fraction) + "_seed" +
                                  std::to_string(c.label_seed) + ".json";
 
@@ -214,14 +183,14 @@ ExperimentConfig parse_root(const YAML::Node& root, const std::string& where, co
   } catch (const std::invalid_argument& e) {
     s1.fail("variant", e.what());
   }
-  c.stage1.pipeline = resolve(base_dir, s1.text("pipeline"));
+  c.stage1.pipeline = resolve_config_path(base_dir, s1.text("pipeline"));
   if (s1.has("p_mix")) c.stage1.p_mix = probability(s1, "p_mix", 0);
   c.stage1.switches.ldm = optional_flag(s1, "ldm");
   c.stage1.switches.enhanced = optional_flag(s1, "enhanced");
   c.stage1.switches.polar_mix = optional_flag(s1, "polar_mix");
   c.stage1.unmixed_by_index = s1.boolean("unmixed_by_index", true);
   c.stage1.training = stage_training(s1);
-  c.stage1.checkpoint = resolve(base_dir, s1.text("checkpoint", ""));
+  c.stage1.checkpoint = resolve_config_path(base_dir, s1.text("checkpoint", ""));
   if (c.stage1.variant != Stage1Variant::kTargetOnly && !c.source_data) {
     s1.fail("variant", std::string(to_string(c.stage1.variant)) + " trains on the source, and data.source is missing");
   }
@@ -241,8 +210,8 @@ ExperimentConfig parse_root(const YAML::Node& root, const std::string& where, co
     s2.allow_only({"am_pipeline", "pm_pipeline", "adversarial", "consistency", "mixup", "lambda", "p_am",
                    "labelled_probability", "consistency_term", "match_gate_m2", "epochs", "batch_size", "lr"});
     Stage2Config s;
-    s.am_pipeline = resolve(base_dir, s2.text("am_pipeline"));
-    s.pm_pipeline = resolve(base_dir, s2.text("pm_pipeline"));
+    s.am_pipeline = resolve_config_path(base_dir, s2.text("am_pipeline"));
+    s.pm_pipeline = resolve_config_path(base_dir, s2.text("pm_pipeline"));
     s.adversarial = s2.boolean("adversarial", true);
     s.consistency = s2.boolean("consistency", true);
     s.mixup = s2.boolean("mixup", true);
@@ -287,8 +256,8 @@ ExperimentConfig parse_root(const YAML::Node& root, const std::string& where, co
 
   const YamlFields cmp = f.map("compare", /*optional=*/true);
   cmp.allow_only({"source_only", "oracle"});
-  c.compare_source_only = resolve(base_dir, cmp.text("source_only", ""));
-  c.compare_oracle = resolve(base_dir, cmp.text("oracle", ""));
+  c.compare_source_only = resolve_config_path(base_dir, cmp.text("source_only", ""));
+  c.compare_oracle = resolve_config_path(base_dir, cmp.text("oracle", ""));
   return c;
 }
 

@@ -6,6 +6,7 @@
 
 #include "augment/pipeline_sample.h"
 #include "augment/sample_seed.h"
+#include "worker/stages/nonempty_sample.h"
 
 namespace toda::stages {
 namespace {
@@ -15,7 +16,6 @@ using toda::augment::OpConfig;
 using toda::augment::OpType;
 using toda::augment::PipelineConfig;
 
-constexpr int kMaxEmptyAttempts = 8;
 
 bool is_mixing_op(const OpConfig& op) { return op.type == OpType::kTargetMix || op.type == OpType::kPointCutMix; }
 
@@ -221,12 +221,8 @@ toda::data::Frame TargetMixSampler::build(Stage1SampleKind kind, std::uint64_t e
 
 toda::data::Frame TargetMixSampler::sample(std::uint64_t epoch, std::uint64_t index) const {
   const Stage1SampleKind k = kind(epoch, index);
-  for (int attempt = 0; attempt < kMaxEmptyAttempts; ++attempt) {
-    toda::data::Frame frame = build(k, epoch, index, index + static_cast<std::uint64_t>(attempt) * size());
-    if (frame.points.size() > 0) return frame;
-  }
-  throw std::runtime_error("stage-1 sample " + std::to_string(index) + " of epoch " + std::to_string(epoch) + " (" +
-                           origin_ + ") came out empty " + std::to_string(kMaxEmptyAttempts) + " times");
+  return redraw_until_nonempty("stage-1", origin_, epoch, index, size(),
+                               [&](std::uint64_t draw) { return build(k, epoch, index, draw); });
 }
 
 }  // namespace toda::stages

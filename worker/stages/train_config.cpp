@@ -10,38 +10,7 @@
 
 namespace toda::stages {
 
-namespace {
-
 using toda::data::synth::YamlFields;
-
-std::string resolve(const std::string& base_dir, const std::string& path) {
-  if (path.empty()) return path;
-  const std::filesystem::path p(path);
-  if (p.is_absolute() || base_dir.empty()) return path;
-  return (std::filesystem::path(base_dir) / p).lexically_normal().string();
-}
-
-
-DatasetSpec dataset_spec(const YamlFields& parent, const std::string& key, const std::string& base_dir) {
-  const YamlFields f = parent.map(key);
-  f.allow_only({"format", "root", "split", "version", "limit"});
-  DatasetSpec spec;
-  try {
-    spec.location.kind = toda::data::parse_dataset_kind(f.text("format"));
-  } catch (const std::invalid_argument&) {
-    f.fail("format", "expected kitti, nuscenes or waymo, got '" + f.text("format") + "'");
-  }
-  spec.location.root = resolve(base_dir, f.text("root"));
-  if (spec.location.root.empty()) f.fail("root", "must not be empty");
-  spec.location.split = f.text("split", "");
-  spec.location.version = f.text("version", "");
-  const std::int64_t limit = f.integer("limit", 0);
-  if (limit < 0) f.fail("limit", "must not be negative");
-  spec.limit = static_cast<std::size_t>(limit);
-  return spec;
-}
-
-}  // namespace
 
 TrainConfig parse_train_config_text(const std::string& yaml_text, const std::string& where,
                                     const std::string& base_dir) {
@@ -52,10 +21,10 @@ TrainConfig parse_train_config_text(const std::string& yaml_text, const std::str
                 "output_dir", "progress_every_steps"});
   TrainConfig c;
   c.source = where;
-  c.model_config = resolve(base_dir, f.text("model"));
-  c.train = dataset_spec(f, "train", base_dir);
-  if (f.has("val")) c.val = dataset_spec(f, "val", base_dir);
-  c.augment = resolve(base_dir, f.text("augment", ""));
+  c.model_config = resolve_config_path(base_dir, f.text("model"));
+  c.train = parse_dataset_spec(f, "train", base_dir);
+  if (f.has("val")) c.val = parse_dataset_spec(f, "val", base_dir);
+  c.augment = resolve_config_path(base_dir, f.text("augment", ""));
   c.min_box_points = f.bounded_int("min_box_points", 1, 0);
   if (f.has("lr")) {
     const double lr = f.number("lr");
@@ -79,7 +48,7 @@ TrainConfig parse_train_config_text(const std::string& yaml_text, const std::str
   t.progress_every_steps = f.bounded_int("progress_every_steps", 10, 1);
   c.evaluation.batch_size = f.bounded_int("eval_batch_size", 4, 1);
   c.evaluation.bf16_autocast = t.bf16;
-  c.output_dir = resolve(base_dir, f.text("output_dir"));
+  c.output_dir = resolve_config_path(base_dir, f.text("output_dir"));
   if (c.output_dir.empty()) f.fail("output_dir", "must not be empty");
   t.checkpoint_dir = checkpoint_dir_of(c);
   t.log_path = training_log_of(c);

@@ -2,7 +2,8 @@
 // configs/train/<x>.yaml`; every key in configs/train/README.md): the
 // detector config, the train and val splits, the augmentation pipeline, the
 // trainer's options and the output folder. Loaded and validated in one
-// place; relative paths resolve against the YAML file's folder.
+// place; relative paths resolve against the YAML file's folder, and a
+// nuScenes split file against its dataroot (worker/stages/dataset_spec.h).
 //
 //   model: ../models/centerpoint_pillar_tiny.yaml
 //   train: {format: waymo, root: ../../data/synth/waymo, split: training, limit: 0}
@@ -31,16 +32,11 @@
 #include <optional>
 #include <string>
 
-#include "augment/data/dataset_registry.h"
+#include "worker/stages/dataset_spec.h"
 #include "worker/stages/detector_evaluation.h"
 #include "worker/stages/detector_trainer.h"
 
 namespace toda::stages {
-
-struct DatasetSpec {
-  toda::data::DatasetLocation location;
-  std::size_t limit = 0;  // frames read (0: all)
-};
 
 struct TrainConfig {
   std::string source;          // the YAML file (or the `where` of parsed text)
