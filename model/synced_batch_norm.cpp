@@ -4,6 +4,7 @@
 #include <ATen/ops/cat.h>
 #include <ATen/ops/full.h>
 #include <ATen/ops/rsqrt.h>
+#include <ATen/ops/var_mean.h>
 #include <c10/core/GradMode.h>
 
 #include <vector>
@@ -22,9 +23,23 @@ at::Tensor synced_batch_norm(const at::Tensor& input, torch::nn::BatchNormOption
   const at::ScalarType compute = input.scalar_type() == at::kDouble ? at::kDouble : at::kFloat;
   const at::Tensor x = input.to(compute);
   const double local_count = channels > 0 ? static_cast<double>(input.numel() / channels) : 0.0;
-  // Local moments [2C + 1]: sum, sum of squares, count.
-  const at::Tensor local = at::cat({x.sum(reduce_dims).to(at::kDouble), (x * x).sum(reduce_dims).to(at::kDouble),
-                                    at::full({1}, local_count, x.options().dtype(at::kDouble))});
+  // Local moments [2C + 1]: sum, sum of squares, count. They come from a
+  // fused (Welford) variance and mean, formed into sums in float64: a float32
+  // sum of x * x loses the variance of activations whose mean is large next
+  // to their spread (absolute coordinates through the first PFN layer), and
+  // would cost a temporary the size of the input.
+  at::Tensor local_sum, local_sum_sq;
+  if (local_count > 0) {
+    const auto [var, mean] = at::var_mean(x, reduce_dims, /*correction=*/0, /*keepdim=*/false);
+    const at::Tensor mean64 = mean.to(at::kDouble);
+    local_sum = mean64 * local_count;
+    local_sum_sq = (var.to(at::kDouble) + mean64 * mean64) * local_count;
+  } else {  // an empty share: zero sums that still carry (empty) gradients
+    local_sum = x.sum(reduce_dims).to(at::kDouble);
+    local_sum_sq = (x * x).sum(reduce_dims).to(at::kDouble);
+  }
+  const at::Tensor local =
+      at::cat({local_sum, local_sum_sq, at::full({1}, local_count, x.options().dtype(at::kDouble))});
   at::Tensor global = local.detach().clone();
   sum(global);
   // The global count stays on the device (no host synchronisation per layer);

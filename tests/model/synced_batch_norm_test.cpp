@@ -86,8 +86,10 @@ TEST(SyncedBatchNorm, WithoutASyncIsLibTorchsBatchNormBitForBit) {
   EXPECT_EQ(a, b);
 }
 
-// One BatchNorm over `x` against ranks holding the rows [bounds[r], bounds[r+1]).
-void expect_ranks_match_the_global_batch(const at::Tensor& x, const std::vector<std::int64_t>& bounds) {
+// One BatchNorm over `x` against ranks holding the rows [bounds[r], bounds[r+1]);
+// `loosen` scales every tolerance (inputs far from zero round in float32).
+void expect_ranks_match_the_global_batch(const at::Tensor& x, const std::vector<std::int64_t>& bounds,
+                                         double loosen = 1) {
   const int world = static_cast<int>(bounds.size()) - 1;
   const at::Tensor probe = at::randn(x.sizes());  // loss = sum(y * probe)
 
@@ -116,10 +118,10 @@ void expect_ranks_match_the_global_batch(const at::Tensor& x, const std::vector<
   }
   for (auto& t : threads) t.join();
 
-  EXPECT_TRUE(at::allclose(at::cat(outputs, 0), y_full, 1e-5, 1e-5));
+  EXPECT_TRUE(at::allclose(at::cat(outputs, 0), y_full, 1e-5 * loosen, 1e-5 * loosen));
   std::vector<at::Tensor> input_grads;
   for (const at::Tensor& in : inputs) input_grads.push_back(in.grad());
-  EXPECT_TRUE(at::allclose(at::cat(input_grads, 0), x_full.grad(), 1e-4, 1e-5));
+  EXPECT_TRUE(at::allclose(at::cat(input_grads, 0), x_full.grad(), 1e-4 * loosen, 1e-5 * loosen));
   at::Tensor weight_grad = ranks[0]->weight.grad().clone(), bias_grad = ranks[0]->bias.grad().clone();
   for (int r = 1; r < world; ++r) {
     weight_grad += ranks[r]->weight.grad();
@@ -127,11 +129,11 @@ void expect_ranks_match_the_global_batch(const at::Tensor& x, const std::vector<
   }
   // The ranks' gradients add up to the full batch's (DDP averages them
   // against a loss that is the mean of the ranks' losses).
-  EXPECT_TRUE(at::allclose(weight_grad, full->weight.grad(), 1e-4, 1e-5));
-  EXPECT_TRUE(at::allclose(bias_grad, full->bias.grad(), 1e-4, 1e-5));
+  EXPECT_TRUE(at::allclose(weight_grad, full->weight.grad(), 1e-4 * loosen, 1e-5 * loosen));
+  EXPECT_TRUE(at::allclose(bias_grad, full->bias.grad(), 1e-4 * loosen, 1e-5 * loosen));
   for (int r = 0; r < world; ++r) {
-    EXPECT_TRUE(at::allclose(ranks[r]->running_mean, full->running_mean, 1e-5, 1e-6)) << "rank " << r;
-    EXPECT_TRUE(at::allclose(ranks[r]->running_var, full->running_var, 1e-5, 1e-6)) << "rank " << r;
+    EXPECT_TRUE(at::allclose(ranks[r]->running_mean, full->running_mean, 1e-5 * loosen, 1e-6 * loosen)) << "rank " << r;
+    EXPECT_TRUE(at::allclose(ranks[r]->running_var, full->running_var, 1e-5 * loosen, 1e-6 * loosen)) << "rank " << r;
     EXPECT_EQ(ranks[r]->num_batches_tracked.item<std::int64_t>(), 1);
   }
 }
@@ -149,6 +151,13 @@ TEST(SyncedBatchNorm, UnevenSharesAreWeightedByTheirCounts) {
 TEST(SyncedBatchNorm, AnEmptyRankTakesPartWithZeroCounts) {
   at::manual_seed(4);
   expect_ranks_match_the_global_batch(at::randn({3, 2, 4, 4}), {0, 0, 3});
+}
+
+TEST(SyncedBatchNorm, ActivationsWithALargeMeanKeepTheirVariance) {
+  // Mean 3000, spread 0.5, 4096 values per channel and rank: a float32 sum
+  // of squares (about 3.7e10) rounds away more than the whole variance.
+  at::manual_seed(6);
+  expect_ranks_match_the_global_batch(at::randn({8, 3, 32, 32}) * 0.5 + 3000, {0, 4, 8}, /*loosen=*/100);
 }
 
 TEST(SyncedBatchNorm, LocalRanksWithoutSyncWouldDiffer) {
