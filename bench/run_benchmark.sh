@@ -5,10 +5,12 @@
 # seeds, and prints a table like the paper's Table I (AP, NDS, closed gap per
 # run) with wall times.
 #
-#   bench/run_benchmark.sh [small|full] [--toda BIN] [--data DIR] [--out DIR]
+#   bench/run_benchmark.sh [small|medium|full] [--toda BIN] [--data DIR] [--out DIR]
 #                          [--only NAME[,NAME...]] [--fresh]
 #
-# small: 2 CPU cores (39 minutes under a load of 8; bench/RESULTS.md).
+# small: 2 CPU cores (39 minutes under a load of 8; bench/RESULTS.md), a
+# pipeline check; medium: 2 CPU cores, about an hour, teachers that keep
+# pseudo-boxes.
 # full: the GPU machine (device cuda). Data go to build-bench/data/<size>
 # (git-ignored; reused when complete), runs to build-bench/runs/<size>/<run>
 # (a finished stage is not run again; --fresh runs everything again), the
@@ -25,7 +27,7 @@ ONLY=""
 FRESH=()
 while [[ $# -gt 0 ]]; do
   case "$1" in
-    small|full) SIZE="$1" ;;
+    small|medium|full) SIZE="$1" ;;
     --toda) TODA="$2"; shift ;;
     --data) DATA="$2"; shift ;;
     --out) OUT="$2"; shift ;;

@@ -181,7 +181,7 @@ void add_run_command(CLI::App& app, int& exit_code) {
   cmd->add_option("--oracle", o->oracle, "Name of the oracle row, for the closed gap");
   cmd->add_option("--plan", o->plan, "Print the runs of a benchmark runs file (bench/run_benchmark.sh)")
       ->group("");
-  cmd->add_option("--size", o->size, "The benchmark size for --plan (small, full)")->group("");
+  cmd->add_option("--size", o->size, "The benchmark size for --plan (small, medium, full)")->group("");
   cmd->add_flag("--fresh", o->fresh, "Run every stage again instead of resuming");
   cmd->add_flag("--json", o->json, "Print the results as JSON");
   cmd->callback([o, &exit_code] {

@@ -28,6 +28,19 @@ sizes:
       - loader_threads=1
       - eval_batch_size=8
       - device=cpu
+  medium:                     # CPU, 2 cores, about an hour: teachers trained long enough
+    frames:                   # to keep pseudo-boxes (ten times small's stage-1 steps)
+      source: {train: 160}
+      target: {train: 200, val: 40}
+    set:
+      - model=../models/centerpoint_pillar_tiny.yaml
+      - stage1.epochs=5
+      - stage1.batch_size=4
+      - ?stage2.epochs=2
+      - ?stage2.batch_size=4
+      - loader_threads=2
+      - eval_batch_size=8
+      - device=cpu
   full:                       # one H100 or H200 (the lead's GPU run)
     frames:
       source: {train: 400}
