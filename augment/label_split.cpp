@@ -2,7 +2,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -150,7 +153,11 @@ LabelSplit parse_label_split(const std::string& json_text, const std::string& wh
 void save_label_split(const std::string& path, const LabelSplit& split) {
   const std::filesystem::path target(path);
   if (target.has_parent_path()) std::filesystem::create_directories(target.parent_path());
-  const std::string tmp = path + ".tmp";
+  // Every augmenter of a stage may make the same split at once (it is
+  // deterministic): each writes its own temporary file and renames it into
+  // place atomically, so readers see one whole file and no writer fails.
+  static std::atomic<std::uint64_t> writes{0};
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(writes.fetch_add(1));
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     out << serialise_label_split(split);
@@ -158,7 +165,11 @@ void save_label_split(const std::string& path, const LabelSplit& split) {
   }
   std::error_code ec;
   std::filesystem::rename(tmp, target, ec);
-  if (ec) throw DatasetError(path + ": cannot move the label split into place: " + ec.message());
+  if (ec) {
+    std::error_code ignored;
+    std::filesystem::remove(tmp, ignored);
+    throw DatasetError(path + ": cannot move the label split into place: " + ec.message());
+  }
 }
 
 LabelSplit load_label_split(const std::string& path, const std::vector<std::string>& dataset_ids) {

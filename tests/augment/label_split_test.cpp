@@ -5,6 +5,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
+#include <filesystem>
+#include <thread>
 #include <fstream>
 #include <set>
 
@@ -87,6 +90,36 @@ TEST(LabelSplit, FileRoundTripAndValidation) {
   EXPECT_TRUE(contains(error_of([&] { parse_label_split("{\"format\": \"toda.label_split\", \"version\": 1}", "x.json"); }),
                        "missing key 'fraction'"));
   EXPECT_TRUE(contains(error_of([&] { load_label_split(dir.path + "/none.json", all); }), "cannot open"));
+}
+
+TEST(LabelSplit, WritersOfTheSameSplitAtOnceAllSucceed) {
+  // The augmenters of a stage make the experiment's split concurrently; a
+  // shared temporary file name made all but one of them fail.
+  ScratchDir dir("label_split_race");
+  const auto all = ids(200);
+  const std::string path = dir.path + "/splits/target_10pct_seed0.json";
+  const LabelSplit expected = make_label_split(all, 0.1, 0);
+  std::atomic<int> failures{0};
+  std::vector<std::thread> writers;
+  for (int t = 0; t < 8; ++t) {
+    writers.emplace_back([&] {
+      for (int i = 0; i < 25; ++i) {
+        try {
+          save_label_split(path, expected);
+          if (load_label_split(path, all).labelled != expected.labelled) ++failures;
+        } catch (const std::exception&) {
+          ++failures;
+        }
+      }
+    });
+  }
+  for (auto& w : writers) w.join();
+  EXPECT_EQ(failures.load(), 0);
+  EXPECT_EQ(load_or_make_label_split(path, all, 0.1, 0).labelled, expected.labelled);
+  // No temporary file is left behind.
+  int files = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir.path + "/splits")) files += entry.is_regular_file();
+  EXPECT_EQ(files, 1);
 }
 
 }  // namespace
