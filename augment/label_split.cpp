@@ -2,10 +2,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include <unistd.h>
-
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -15,6 +12,7 @@
 #include <stdexcept>
 
 #include "augment/data/dataset.h"
+#include "augment/data/kitti_file_io.h"
 #include "augment/random_draws.h"
 #include "augment/sample_seed.h"
 
@@ -153,23 +151,9 @@ LabelSplit parse_label_split(const std::string& json_text, const std::string& wh
 void save_label_split(const std::string& path, const LabelSplit& split) {
   const std::filesystem::path target(path);
   if (target.has_parent_path()) std::filesystem::create_directories(target.parent_path());
-  // Every augmenter of a stage may make the same split at once (it is
-  // deterministic): each writes its own temporary file and renames it into
-  // place atomically, so readers see one whole file and no writer fails.
-  static std::atomic<std::uint64_t> writes{0};
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(writes.fetch_add(1));
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << serialise_label_split(split);
-    if (!out.flush()) throw DatasetError(tmp + ": cannot write the label split");
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, target, ec);
-  if (ec) {
-    std::error_code ignored;
-    std::filesystem::remove(tmp, ignored);
-    throw DatasetError(path + ": cannot move the label split into place: " + ec.message());
-  }
+  // Every augmenter of a stage may make the same (deterministic) split at
+  // once; the atomic write lets each of them succeed.
+  toda::data::kitti::write_file_atomically(path, serialise_label_split(split));
 }
 
 LabelSplit load_label_split(const std::string& path, const std::vector<std::string>& dataset_ids) {

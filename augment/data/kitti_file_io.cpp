@@ -1,6 +1,10 @@
 #include "augment/data/kitti_file_io.h"
 
 #include <cerrno>
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -35,7 +39,10 @@ std::string read_whole_file(const std::string& path) {
 }
 
 void write_file_atomically(const std::string& path, std::string_view bytes) {
-  const std::string tmp = path + ".tmp";
+  // A temporary name of its own per write (process and counter), so writers
+  // of the same file at once each rename a whole file and none fails.
+  static std::atomic<std::uint64_t> writes{0};
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(writes.fetch_add(1));
   {
     File f(std::fopen(tmp.c_str(), "wb"));
     if (!f) throw DatasetError(path + ": cannot create: " + os_reason());

@@ -1,8 +1,9 @@
 // Whole-file reads and crash-safe writes for the KITTI reader and writer.
 //
 // Guarantees: failures throw DatasetError naming the path and the OS reason;
-// a write goes to "<path>.tmp" first and is renamed over `path` only once
-// complete, so a reader never sees a half-written file.
+// a write goes to "<path>.tmp.<pid>.<n>" first and is renamed over `path`
+// only once complete, so a reader never sees a half-written file and
+// concurrent writers of one path all succeed (the last rename wins).
 #pragma once
 
 #include <string>
