@@ -12,7 +12,7 @@
 #include <stdexcept>
 
 #include "augment/data/dataset.h"
-#include "augment/data/kitti_file_io.h"
+#include "augment/data/file_io.h"
 #include "augment/random_draws.h"
 #include "augment/sample_seed.h"
 
@@ -153,7 +153,7 @@ void save_label_split(const std::string& path, const LabelSplit& split) {
   if (target.has_parent_path()) std::filesystem::create_directories(target.parent_path());
   // Every augmenter of a stage may make the same (deterministic) split at
   // once; the atomic write lets each of them succeed.
-  toda::data::kitti::write_file_atomically(path, serialise_label_split(split));
+  toda::data::write_file_atomically(path, serialise_label_split(split));
 }
 
 LabelSplit load_label_split(const std::string& path, const std::vector<std::string>& dataset_ids) {

@@ -6,7 +6,8 @@
 # run) with wall times.
 #
 #   bench/run_benchmark.sh [small|medium|full] [--toda BIN] [--data DIR] [--out DIR]
-#                          [--only NAME[,NAME...]] [--fresh]
+#                          [--only NAME[,NAME...]] [--seed S] [--fresh]
+#   bench/run_benchmark.sh [small|medium|full] --seeds-table S[,S...] [--toda BIN]
 #
 # small: 2 CPU cores (39 minutes under a load of 8; bench/RESULTS.md), a
 # pipeline check; medium: 2 CPU cores, about an hour, teachers that keep
@@ -16,7 +17,14 @@
 # (a finished stage is not run again; --fresh runs everything again), the
 # table to build-bench/runs/<size>/table.md and .json. TODA_BENCH_DIR moves
 # build-bench elsewhere. --only runs just the named runs (the table still
-# lists the others' earlier results).
+# lists the others' earlier results). --seed S trains every run with
+# seed=S (the label split keeps labels.seed, so every seed sees the same
+# labelled frames) and, unless --out is given, writes its runs to
+# build-bench/runs/<size>-seed<S> (seed 0, the configs' own, to
+# build-bench/runs/<size>). Runs of different seeds can go at once (they
+# share only the data, which a first run must have written). --seeds-table
+# trains nothing: it prints the mean ± sd per run over the named seeds'
+# finished runs, with the AP of each seed (to table_seeds.md and .json).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 SIZE=small
@@ -25,6 +33,8 @@ DATA=""
 OUT=""
 ONLY=""
 FRESH=()
+SEED=""
+SEEDS_TABLE=""
 while [[ $# -gt 0 ]]; do
   case "$1" in
     small|medium|full) SIZE="$1" ;;
@@ -32,6 +42,8 @@ while [[ $# -gt 0 ]]; do
     --data) DATA="$2"; shift ;;
     --out) OUT="$2"; shift ;;
     --only) ONLY=",$2,"; shift ;;
+    --seed) SEED="$2"; [[ "$SEED" =~ ^[0-9]+$ ]] || { echo "run_benchmark: --seed takes a non-negative integer, not '$SEED'" >&2; exit 2; }; shift ;;
+    --seeds-table) SEEDS_TABLE="$2"; shift ;;
     --fresh) FRESH=(--fresh) ;;
     *) echo "run_benchmark: unknown argument '$1'" >&2; exit 2 ;;
   esac
@@ -39,10 +51,26 @@ while [[ $# -gt 0 ]]; do
 done
 BENCH_DIR="${TODA_BENCH_DIR:-$ROOT/build-bench}"  # ignored by git (/build-*/)
 DATA="${DATA:-$BENCH_DIR/data/$SIZE}"
-OUT="${OUT:-$BENCH_DIR/runs/$SIZE}"
+seed_dir() { if [[ -z "$1" || "$1" == 0 ]]; then echo "$BENCH_DIR/runs/$SIZE"; else echo "$BENCH_DIR/runs/$SIZE-seed$1"; fi; }
+OUT="${OUT:-$(seed_dir "$SEED")}"
 RUNS="$ROOT/configs/benchmarks/synthetic_waymo_to_nuscenes_runs.yaml"
 GENERATOR="$ROOT/configs/benchmarks/synthetic_waymo_to_nuscenes.yaml"
 [[ -x "$TODA" ]] || { echo "run_benchmark: no toda binary at $TODA (build the 'toda' target or pass --toda)" >&2; exit 2; }
+
+if [[ -n "$SEEDS_TABLE" ]]; then
+  found=()
+  while read -r kind name _; do
+    [[ "$kind" == run ]] || continue
+    for s in ${SEEDS_TABLE//,/ }; do
+      f="$(seed_dir "$s")/$name/results.json"
+      [[ -f "$f" ]] && found+=("$f")
+    done
+  done < <("$TODA" run --plan "$RUNS" --size "$SIZE")
+  (( ${#found[@]} )) || { echo "run_benchmark: no finished runs for seeds $SEEDS_TABLE" >&2; exit 1; }
+  "$TODA" run --table "${found[@]}" --source-only source_only --oracle oracle | tee "$OUT/table_seeds.md"
+  "$TODA" run --table "${found[@]}" --source-only source_only --oracle oracle --json >"$OUT/table_seeds.json"
+  exit 0
+fi
 mkdir -p "$DATA" "$OUT"
 THREADS="$(nproc)"
 bench_start=$SECONDS
@@ -87,6 +115,7 @@ while read -r kind name config teacher rest; do
   [[ "$kind" == run ]] || continue
   [[ -n "$ONLY" && "$ONLY" != *",$name,"* ]] && { [[ -f "$OUT/$name/results.json" ]] && results+=("$OUT/$name/results.json"); continue; }
   sets=()
+  [[ -n "$SEED" ]] && sets+=(--set "seed=$SEED")
   read -r -a extra <<<"$rest"  # (read does not expand the '?' of "?key=v")
   for s in "${extra[@]}"; do sets+=(--set "$s"); done
   if [[ "$teacher" != "-" ]]; then

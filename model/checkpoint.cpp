@@ -3,16 +3,13 @@
 #include <ATen/core/Dict.h>
 #include <ATen/core/ivalue.h>
 #include <c10/core/GradMode.h>
-#include <fcntl.h>
 #include <spdlog/spdlog.h>
 #include <caffe2/serialize/inline_container.h>
 #include <torch/csrc/jit/serialization/pickle.h>
 #include <torch/csrc/jit/serialization/pickler.h>
 #include <torch/csrc/jit/serialization/pickler_helper.h>
 #include <torch/nn/module.h>
-#include <unistd.h>
 
-#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -20,9 +17,11 @@
 #include <iterator>
 #include <map>
 #include <set>
+#include <string_view>
 #include <vector>
 
 #include "augment/data/dataset.h"
+#include "augment/data/file_io.h"
 
 namespace toda::model {
 
@@ -84,42 +83,6 @@ std::vector<char> serialise(const c10::IValue& value) {
   }
   writer.writeEndOfFile();
   return archive;
-}
-
-void write_atomically(const std::string& path, const std::vector<char>& bytes) {
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw DatasetError("checkpoint: cannot create " + tmp + ": " + std::strerror(errno));
-  std::size_t written = 0;
-  while (written < bytes.size()) {
-    const ssize_t n = ::write(fd, bytes.data() + written, bytes.size() - written);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      const std::string reason = std::strerror(errno);
-      ::close(fd);
-      std::remove(tmp.c_str());
-      throw DatasetError("checkpoint: cannot write " + tmp + ": " + reason);
-    }
-    written += std::size_t(n);
-  }
-  if (::fsync(fd) != 0 || ::close(fd) != 0) {
-    const std::string reason = std::strerror(errno);
-    std::remove(tmp.c_str());
-    throw DatasetError("checkpoint: cannot flush " + tmp + ": " + reason);
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const std::string reason = std::strerror(errno);
-    std::remove(tmp.c_str());
-    throw DatasetError("checkpoint: cannot rename " + tmp + " to " + path + ": " + reason);
-  }
-  // Make the rename itself durable.
-  const std::size_t slash = path.find_last_of('/');
-  const std::string dir = slash == std::string::npos ? "." : slash == 0 ? "/" : path.substr(0, slash);
-  const int dir_fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (dir_fd >= 0) {
-    ::fsync(dir_fd);
-    ::close(dir_fd);
-  }
 }
 
 // Typed access to the unpickled dict, every failure naming the file and key.
@@ -265,7 +228,8 @@ void save_checkpoint(const std::string& path, const torch::nn::Module& model, co
   } catch (const std::exception& e) {
     throw DatasetError("checkpoint: cannot serialise " + path + ": " + e.what());
   }
-  write_atomically(path, bytes);
+  toda::data::write_file_atomically(path, std::string_view(bytes.data(), bytes.size()),
+                                    toda::data::Durability::kSynced);
 }
 
 CheckpointInfo read_checkpoint_info(const std::string& path) { return read_file(path).info; }

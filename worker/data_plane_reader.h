@@ -25,6 +25,9 @@ class DataPlaneReader {
   // The next batch, or nullopt when the stream ended cleanly. Throws
   // std::runtime_error with the server's status when the stream failed.
   std::optional<StepBatch> next();
+  // Cancels the call from another thread: a blocked next() returns with a
+  // CANCELLED error (grpc::ClientContext::TryCancel; safe at any time).
+  void cancel() { context_.TryCancel(); }
 
  private:
   std::unique_ptr<v1::DataPlane::Stub> stub_;

@@ -40,14 +40,19 @@ StreamedSampleSource::StreamedSampleSource(StreamedSourceOptions options) : opti
     throw std::invalid_argument("streamed samples: start_step and end_step must be >= 0");
   if (options_.block_steps < 1 || options_.max_steps_ahead < 1)
     throw std::invalid_argument("streamed samples: block_steps and max_steps_ahead must be >= 1");
+  if (options_.cancel_poll.count() < 1) throw std::invalid_argument("streamed samples: cancel_poll must be >= 1 ms");
   consumed_through_ = options_.start_step;
+  open_calls_.assign(options_.endpoints.size(), nullptr);
   for (std::size_t k = 0; k < options_.endpoints.size(); ++k) readers_.emplace_back([this, k] { reader_loop(k); });
+  if (options_.cancelled) watcher_ = std::thread([this] { watch_cancellation(); });
 
   std::unique_lock<std::mutex> lock(mutex_);
   const bool known = changed_.wait_for(lock, options_.connect_timeout + std::chrono::seconds(5),
-                                       [this] { return dataset_size_ > 0 || error_.has_value(); });
-  if (known && !error_) return;
-  const std::string why = error_ ? *error_ : "no augmenter answered within the connect timeout";
+                                       [this] { return dataset_size_ > 0 || error_.has_value() || stopping_; });
+  if (known && !error_ && !stopping_) return;
+  const std::string why = error_      ? *error_
+                          : stopping_ ? stopped_why_locked()
+                                      : "no augmenter answered within the connect timeout";
   lock.unlock();
   stop();
   throw std::runtime_error("streamed samples: " + why);
@@ -55,14 +60,44 @@ StreamedSampleSource::StreamedSampleSource(StreamedSourceOptions options) : opti
 
 StreamedSampleSource::~StreamedSampleSource() { stop(); }
 
+void StreamedSampleSource::stop_locked() {
+  stopping_ = true;
+  for (DataPlaneReader* call : open_calls_)
+    if (call) call->cancel();
+}
+
+std::string StreamedSampleSource::stopped_why_locked() const {
+  return cancelled_ ? "cancelled (the assignment was aborted or the worker is stopping)" : "the source was stopped";
+}
+
 void StreamedSampleSource::stop() {
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    stopping_ = true;
+    stop_locked();
   }
   changed_.notify_all();
   for (auto& t : readers_)
     if (t.joinable()) t.join();
+  if (watcher_.joinable()) watcher_.join();
+}
+
+void StreamedSampleSource::watch_cancellation() {
+  std::unique_lock<std::mutex> lock(mutex_);
+  while (!stopping_) {
+    changed_.wait_for(lock, options_.cancel_poll, [this] { return stopping_; });
+    if (stopping_) return;
+    lock.unlock();
+    const bool cancel = options_.cancelled();  // the caller's state, outside our lock
+    lock.lock();
+    if (cancel && !stopping_) {
+      cancelled_ = true;
+      stop_locked();
+      spdlog::warn("streamed samples (rank {}): cancelled; the streams are closed", options_.rank);
+      lock.unlock();
+      changed_.notify_all();
+      return;
+    }
+  }
 }
 
 void StreamedSampleSource::fail(const std::string& why) {
@@ -119,6 +154,19 @@ void StreamedSampleSource::reader_loop(std::size_t endpoint) {
       request.set_num_steps(block_end - next);
       try {
         DataPlaneReader reader(channel, request);
+        struct OpenCall {  // registers the call for stop(), and takes it back before it closes
+          StreamedSampleSource& self;
+          std::size_t k;
+          ~OpenCall() {
+            std::lock_guard<std::mutex> lock(self.mutex_);
+            self.open_calls_[k] = nullptr;
+          }
+        } open{*this, endpoint};
+        {
+          std::lock_guard<std::mutex> lock(mutex_);
+          if (stopping_) return;
+          open_calls_[endpoint] = &reader;
+        }
         while (next < block_end) {
           {  // back-pressure: read step `next` only when the consumer is close enough
             std::unique_lock<std::mutex> lock(mutex_);
@@ -218,6 +266,10 @@ void StreamedSampleSource::reader_loop(std::size_t endpoint) {
           give_up_at = Clock::now() + options_.connect_timeout;
         }
       } catch (const std::exception& e) {
+        {
+          std::lock_guard<std::mutex> lock(mutex_);
+          if (stopping_) return;  // stop() cancelled the call
+        }
         if (Clock::now() > give_up_at) {
           fail("augmenter " + address + " failed at step " + std::to_string(next) + ": " + e.what());
           return;
@@ -247,7 +299,7 @@ stages::SampleViews StreamedSampleSource::sample_views(std::uint64_t epoch, std:
   const auto it = ready_.find(key);
   if (it == ready_.end()) {
     if (error_) throw std::runtime_error("streamed sample " + key_name(epoch, index) + ": " + *error_);
-    if (stopping_) throw std::runtime_error("streamed sample " + key_name(epoch, index) + ": the source was stopped");
+    if (stopping_) throw std::runtime_error("streamed sample " + key_name(epoch, index) + ": " + stopped_why_locked());
     throw std::runtime_error("streamed sample " + key_name(epoch, index) + ": " +
                              (arrived ? "not streamed" : "nothing arrived within the sample timeout"));
   }

@@ -27,12 +27,21 @@
 //   bounds how long that is retried.
 // - size() is the augmenters' dataset size, learned from the first batch
 //   (the constructor waits for it).
+// - Cancellation: when `cancelled` is set, a watcher polls it every
+//   `cancel_poll`; once it answers true the source stops as stop() does,
+//   cancelling the open StreamBatches calls, and every waiter (the
+//   constructor, sample_views) throws std::runtime_error saying
+//   "cancelled" at once, instead of reopening a dead stream until
+//   `connect_timeout` (an aborted assignment, a stopping worker).
+// - stop() cancels the open StreamBatches calls, so it returns even while
+//   an augmenter holds a stream open without sending.
 #pragma once
 
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <optional>
@@ -45,6 +54,8 @@
 #include "worker/stages/sample_source.h"
 
 namespace toda::worker {
+
+class DataPlaneReader;
 
 // Steps per StreamBatches call; trainers and augmenters must agree on it.
 constexpr int kStreamBlockSteps = 8;
@@ -69,6 +80,8 @@ struct StreamedSourceOptions {
   std::chrono::milliseconds connect_timeout{120000};
   std::chrono::milliseconds sample_timeout{300000};
   int max_message_bytes = 64 << 20;
+  std::function<bool()> cancelled;     // polled off the caller's thread; unset: never
+  std::chrono::milliseconds cancel_poll{100};
 };
 
 // Counters of the data plane as this rank saw it.
@@ -105,6 +118,10 @@ class StreamedSampleSource final : public stages::SampleSource {
  private:
   using Key = std::pair<std::uint64_t, std::uint64_t>;
   void reader_loop(std::size_t endpoint);
+  void watch_cancellation();
+  // Under mutex_: stopping_, and the open calls cancelled.
+  void stop_locked();
+  std::string stopped_why_locked() const;
   void fail(const std::string& why);
   std::int64_t end_step_locked() const;
 
@@ -118,8 +135,11 @@ class StreamedSampleSource final : public stages::SampleSource {
   mutable std::int64_t consumed_through_ = 0;  // steps below it are fully handed out
   std::optional<std::string> error_;
   bool stopping_ = false;
+  bool cancelled_ = false;
+  std::vector<DataPlaneReader*> open_calls_;  // per reader: its StreamBatches call, or null
   mutable StreamStats stats_;
   std::vector<std::thread> readers_;
+  std::thread watcher_;
 };
 
 }  // namespace toda::worker

@@ -149,6 +149,9 @@ class TrainingRun {
     so.epochs = training.epochs;
     so.start_step = a_.start_step();
     so.end_step = a_.end_step();
+    // An abort must not leave the rank reopening a dead stream until the
+    // connect timeout: the source closes its streams and wakes the step.
+    so.cancelled = [this] { return stop_requested(o_) || session_.aborted(a_.assignment_id()); };
     samples_ = std::make_unique<StreamedSampleSource>(so);
 
     const std::string checkpoint_dir = a_.output_dir() + "/checkpoints";
@@ -388,7 +391,11 @@ void run_assignment(WorkerSession& session, const v1::Assignment& a, const Train
     spdlog::error("trainer: {} failed: {}", a.assignment_id(), e.what());
     session.complete(a.assignment_id(), false, e.what(), false);
   } catch (const std::exception& e) {
-    spdlog::error("trainer: {} failed: {}", a.assignment_id(), e.what());
+    if (stop_requested(o) || session.aborted(a.assignment_id())) {  // e.g. the cancelled sample stream
+      spdlog::warn("trainer: {} stopped: {}", a.assignment_id(), e.what());
+    } else {
+      spdlog::error("trainer: {} failed: {}", a.assignment_id(), e.what());
+    }
     session.complete(a.assignment_id(), false, e.what(), true);
   }
 }

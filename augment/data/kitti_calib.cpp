@@ -7,7 +7,7 @@
 #include <cmath>
 
 #include "augment/data/dataset.h"
-#include "augment/data/kitti_file_io.h"
+#include "augment/data/file_io.h"
 #include "augment/data/kitti_text.h"
 
 namespace toda::data {
@@ -145,7 +145,7 @@ KittiCalib parse_kitti_calib(std::string_view text, const std::string& name) {
 }
 
 KittiCalib read_kitti_calib(const std::string& path) {
-  return parse_kitti_calib(kitti::read_whole_file(path), path);
+  return parse_kitti_calib(read_whole_file(path), path);
 }
 
 std::string format_kitti_calib(const KittiCalib& calib) {
@@ -161,7 +161,7 @@ std::string format_kitti_calib(const KittiCalib& calib) {
 }
 
 void write_kitti_calib(const std::string& path, const KittiCalib& calib) {
-  kitti::write_file_atomically(path, format_kitti_calib(calib));
+  write_file_atomically(path, format_kitti_calib(calib));
 }
 
 }  // namespace toda::data

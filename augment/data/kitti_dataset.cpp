@@ -5,7 +5,7 @@
 #include <filesystem>
 
 #include "augment/data/geometry.h"
-#include "augment/data/kitti_file_io.h"
+#include "augment/data/file_io.h"
 #include "augment/data/kitti_split.h"
 #include "augment/data/kitti_text.h"
 #include "augment/data/kitti_velodyne.h"
@@ -105,8 +105,8 @@ KittiWriter::KittiWriter(std::string root, std::string split, KittiWriterOptions
     : root_(std::move(root)), split_(std::move(split)), options_(std::move(options)) {
   require_valid_split_name(root_, split_);
   data_dir_ = root_ + "/" + data_folder_for(split_, options_.data_folder);
-  kitti::make_directories(root_ + "/ImageSets");
-  for (const char* folder : {"velodyne", "label_2", "calib"}) kitti::make_directories(data_dir_ + "/" + folder);
+  make_directories(root_ + "/ImageSets");
+  for (const char* folder : {"velodyne", "label_2", "calib"}) make_directories(data_dir_ + "/" + folder);
 }
 
 KittiWriter::~KittiWriter() {
@@ -153,15 +153,15 @@ void KittiWriter::write(const Frame& frame, const KittiCalib& calib) {
     check_object_for_kitti(objects.back(), where);
   }
 
-  kitti::write_file_atomically(calib_path, calib_text);
-  kitti::write_file_atomically(label_path, format_kitti_labels(objects));
-  kitti::write_file_atomically(velodyne_path, scan);
+  write_file_atomically(calib_path, calib_text);
+  write_file_atomically(label_path, format_kitti_labels(objects));
+  write_file_atomically(velodyne_path, scan);
   ids_.push_back(id);
   id_set_.insert(id);
 }
 
 void KittiWriter::finish() {
-  kitti::write_file_atomically(root_ + "/ImageSets/" + split_ + ".txt", format_kitti_split(ids_));
+  write_file_atomically(root_ + "/ImageSets/" + split_ + ".txt", format_kitti_split(ids_));
   finished_ = true;
   spdlog::debug("kitti: wrote {} frames of split '{}' under {}", ids_.size(), split_, root_);
 }

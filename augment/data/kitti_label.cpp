@@ -3,7 +3,7 @@
 #include <cmath>
 
 #include "augment/data/dataset.h"
-#include "augment/data/kitti_file_io.h"
+#include "augment/data/file_io.h"
 #include "augment/data/kitti_text.h"
 
 namespace toda::data {
@@ -69,7 +69,7 @@ std::vector<KittiObject> parse_kitti_labels(std::string_view text, const std::st
 }
 
 std::vector<KittiObject> read_kitti_labels(const std::string& path) {
-  return parse_kitti_labels(kitti::read_whole_file(path), path);
+  return parse_kitti_labels(read_whole_file(path), path);
 }
 
 std::string format_kitti_object(const KittiObject& o) {
@@ -100,7 +100,7 @@ std::string format_kitti_labels(const std::vector<KittiObject>& objects) {
 }
 
 void write_kitti_labels(const std::string& path, const std::vector<KittiObject>& objects) {
-  kitti::write_file_atomically(path, format_kitti_labels(objects));
+  write_file_atomically(path, format_kitti_labels(objects));
 }
 
 }  // namespace toda::data

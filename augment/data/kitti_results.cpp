@@ -4,7 +4,7 @@
 
 #include "augment/data/dataset.h"
 #include "augment/data/frame.h"
-#include "augment/data/kitti_file_io.h"
+#include "augment/data/file_io.h"
 #include "augment/data/kitti_label.h"
 #include "augment/data/kitti_split.h"
 #include "augment/data/kitti_text.h"
@@ -38,8 +38,8 @@ void write_kitti_results(const std::string& dir, const std::string& frame_id, co
     throw DatasetError(dir + ": frame id " + kitti::quote_token(frame_id) + " is not a KITTI frame id ([A-Za-z0-9_-]+)");
   const std::string path = dir + "/" + frame_id + ".txt";
   const std::string text = format_kitti_results(boxes, calib, path, image);
-  kitti::make_directories(dir);
-  kitti::write_file_atomically(path, text);
+  make_directories(dir);
+  write_file_atomically(path, text);
 }
 
 }  // namespace toda::data

@@ -3,7 +3,7 @@
 #include <unordered_map>
 
 #include "augment/data/dataset.h"
-#include "augment/data/kitti_file_io.h"
+#include "augment/data/file_io.h"
 #include "augment/data/kitti_text.h"
 
 namespace toda::data {
@@ -39,7 +39,7 @@ std::vector<std::string> parse_kitti_split(std::string_view text, const std::str
 }
 
 std::vector<std::string> read_kitti_split(const std::string& path) {
-  return parse_kitti_split(kitti::read_whole_file(path), path);
+  return parse_kitti_split(read_whole_file(path), path);
 }
 
 std::string format_kitti_split(const std::vector<std::string>& ids) {

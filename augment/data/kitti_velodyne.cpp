@@ -8,7 +8,7 @@
 #include <memory>
 
 #include "augment/data/dataset.h"
-#include "augment/data/kitti_file_io.h"
+#include "augment/data/file_io.h"
 
 #if !defined(__BYTE_ORDER__) || __BYTE_ORDER__ != __ORDER_LITTLE_ENDIAN__
 #error "kitti_velodyne.cpp reads float32 records in place and assumes a little-endian host"
@@ -114,7 +114,7 @@ std::string encode_kitti_velodyne(const PointMatrix& points, const std::string& 
 }
 
 void write_kitti_velodyne(const std::string& path, const PointMatrix& points) {
-  kitti::write_file_atomically(path, encode_kitti_velodyne(points, path));
+  write_file_atomically(path, encode_kitti_velodyne(points, path));
 }
 
 }  // namespace toda::data

@@ -15,6 +15,7 @@
 #include "worker/stages/experiment_config.h"
 #include "worker/stages/experiment_runner.h"
 #include "worker/stages/results_table.h"
+#include "worker/stages/seed_summary.h"
 
 namespace toda::client {
 namespace {
@@ -118,12 +119,33 @@ void print(const std::vector<stages::ResultRow>& rows, bool json) {
   }
 }
 
+// Several results of one run (one per training seed): the mean and spread
+// per run instead of one line per result.
+void print_seed_summary(const std::vector<stages::ResultRow>& rows, const RunCommandOptions& o) {
+  std::vector<stages::SeedSummaryRow> summary = stages::summarise_seeds(rows);
+  if (!o.source_only.empty() && !o.oracle.empty() &&
+      !stages::set_closed_gaps_of_means(summary, o.source_only, o.oracle)) {
+    spdlog::warn("run: closed gap needs rows named '{}' and '{}'", o.source_only, o.oracle);
+  }
+  if (o.json) {
+    nlohmann::ordered_json out = nlohmann::ordered_json::array();
+    for (const auto& r : summary) out.push_back(stages::to_json(r));
+    std::cout << out.dump(2) << "\n";
+  } else {
+    std::cout << stages::format_seed_summary_table(summary);
+  }
+}
+
 int run(const RunCommandOptions& o) {
   std::vector<stages::ResultRow> rows;
   if (!o.plan.empty()) return print_plan(o.plan, o.size.empty() ? "small" : o.size);
   if (!o.tables.empty()) {
     if (!o.configs.empty()) throw std::invalid_argument("run: give configs or --table files, not both");
     for (const auto& path : o.tables) rows.push_back(stages::load_result_row(path));
+    if (stages::has_repeated_runs(rows)) {
+      print_seed_summary(rows, o);
+      return 0;
+    }
     fill_gaps(rows, o);
     print(rows, o.json);
     return 0;
@@ -174,7 +196,9 @@ void add_run_command(CLI::App& app, int& exit_code) {
   auto* cmd = app.add_subcommand("run", "Run TODA experiments (stage 1, pseudo-labels, stage 2, evaluation)");
   cmd->add_option("configs", o->configs, "Experiment configs, e.g. configs/experiments/toda.yaml");
   cmd->add_option("--set", o->overrides, "Override a config key: dotted.key=value (repeatable)");
-  cmd->add_option("--table", o->tables, "Only print the table of these results.json files");
+  cmd->add_option("--table", o->tables,
+                  "Only print the table of these results.json files (several seeds of a run: their mean and "
+                  "spread)");
   cmd->add_option("--device", o->device, "cpu, cuda or cuda:N (instead of the config's device)");
   cmd->add_option("--out", o->out, "Output folder instead of the config's output_dir");
   cmd->add_option("--source-only", o->source_only, "Name of the source-only row, for the closed gap");

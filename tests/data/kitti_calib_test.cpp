@@ -134,7 +134,8 @@ TEST(KittiCalib, ReadsAndWritesFiles) {
   std::filesystem::create_directories(dir);
   const std::string path = dir + "/000001.txt";
   write_kitti_calib(path, default_kitti_calib());
-  EXPECT_FALSE(std::filesystem::exists(path + ".tmp"));
+  for (const auto& entry : std::filesystem::directory_iterator(dir))  // no temporary file left behind
+    EXPECT_EQ(entry.path().filename().string().find("000001.txt.tmp"), std::string::npos) << entry.path();
   EXPECT_NEAR((read_kitti_calib(path).Tr_velo_to_cam - default_kitti_calib().Tr_velo_to_cam).norm(), 0, 1e-12);
   try {
     read_kitti_calib(dir + "/missing.txt");

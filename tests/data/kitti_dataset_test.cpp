@@ -8,7 +8,7 @@
 #include <random>
 
 #include "augment/data/geometry.h"
-#include "augment/data/kitti_file_io.h"
+#include "augment/data/file_io.h"
 #include "augment/data/kitti_split.h"
 #include "augment/data/kitti_velodyne.h"
 
@@ -95,7 +95,7 @@ TEST_F(KittiDatasetTest, WriteThenReadRoundTrips) {
   EXPECT_TRUE(fs::exists(root_ + "/training/velodyne/000005.bin"));
   EXPECT_TRUE(fs::exists(root_ + "/training/label_2/000005.txt"));
   EXPECT_TRUE(fs::exists(root_ + "/training/calib/000005.txt"));
-  EXPECT_EQ(kitti::read_whole_file(root_ + "/ImageSets/train.txt"), "000000\n000001\n000005\n");
+  EXPECT_EQ(read_whole_file(root_ + "/ImageSets/train.txt"), "000000\n000001\n000005\n");
   // On disk the ground shift is undone: z is back in KITTI's LiDAR frame.
   const PointCloud raw = read_kitti_velodyne(root_ + "/training/velodyne/000000.bin");
   EXPECT_EQ(raw.xyzi(0, 2), frames[0].points.xyzi(0, 2) - 1.6f);

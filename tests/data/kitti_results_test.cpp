@@ -5,7 +5,7 @@
 #include <filesystem>
 
 #include "augment/data/dataset.h"
-#include "augment/data/kitti_file_io.h"
+#include "augment/data/file_io.h"
 #include "augment/data/kitti_label.h"
 #include "augment/data/kitti_text.h"
 
@@ -52,7 +52,7 @@ TEST(KittiResults, WritesAFilePerFrameAndRejectsBadBoxes) {
   write_kitti_results(dir, "000123", {b, b}, default_kitti_calib());
   EXPECT_EQ(read_kitti_labels(dir + "/000123.txt").size(), 2u);
   write_kitti_results(dir, "000124", {}, default_kitti_calib());
-  EXPECT_EQ(kitti::read_whole_file(dir + "/000124.txt"), "");
+  EXPECT_EQ(read_whole_file(dir + "/000124.txt"), "");
   b.score = std::nanf("");
   try {
     write_kitti_results(dir, "000125", {b}, default_kitti_calib());

@@ -2,10 +2,11 @@
 // gRPC on loopback: the frame batch wire form (round trip through the
 // chunker, malformed input), the augmenter's contract batches, and trainer
 // ranks reading them through StreamedSampleSource in the sample-order
-// contract, with several augmenters per rank, back-pressure and broken
-// contracts (another seed, another stage, nobody serving).
+// contract, with several augmenters per rank, back-pressure, broken
+// contracts (another seed, another stage, nobody serving) and cancellation.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <thread>
 
 #include "proto/rpc_host.h"
@@ -300,6 +301,63 @@ TEST(StreamedSampleSource, NobodyServingIsAClearErrorAfterTheConnectTimeout) {
   }
   o.endpoints.clear();
   EXPECT_THROW(StreamedSampleSource{o}, std::invalid_argument);
+}
+
+// An aborted assignment: the source stops reopening a stream that nobody
+// serves as soon as `cancelled` answers true, long before connect_timeout.
+TEST(StreamedSampleSource, CancellingStopsTheReconnectsAtOnce) {
+  auto source = std::make_shared<KeyedSource>(12, false);
+  Augmenter a(source, contract(4, 1, 1), {{0, 0, 1}}, 1);
+  a.plane.clear();  // serves no stage: every StreamBatches call fails and is reopened
+  auto o = reader({a.host->target()}, 0, 1, 4, 1, 1);
+  o.connect_timeout = std::chrono::milliseconds(60000);
+  o.cancel_poll = std::chrono::milliseconds(20);
+  std::atomic<bool> aborted{false};
+  o.cancelled = [&] { return aborted.load(); };
+  std::thread abort_soon([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    aborted = true;
+  });
+  const auto start = std::chrono::steady_clock::now();
+  try {
+    StreamedSampleSource s(o);
+    ADD_FAILURE() << "expected the cancellation to end the wait";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("cancelled"), std::string::npos) << e.what();
+  }
+  abort_soon.join();
+  // Half the connect timeout: the old code waited all of it.
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::milliseconds(30000));
+}
+
+// A step waiting for a sample that will not come (the augmenters of an
+// aborted attempt stopped) is woken with a clear error, and the open
+// streams are closed so that the destructor returns.
+TEST(StreamedSampleSource, CancellingWakesAStepWaitingForASample) {
+  auto source = std::make_shared<KeyedSource>(12, false);
+  Augmenter a(source, contract(4, 7, 1), {{0, 0, 1}}, 1);
+  auto o = reader({a.host->target()}, 0, 1, 4, 7, 1);
+  o.sample_timeout = std::chrono::milliseconds(60000);
+  o.cancel_poll = std::chrono::milliseconds(20);
+  std::atomic<bool> aborted{false};
+  o.cancelled = [&] { return aborted.load(); };
+  StreamedSampleSource s(o);
+  for (auto index : stages::rank_batch_indices(7, 0, 0, {12, 4, 0, 1})) s.sample_views(0, index);  // step 0 streams
+  std::thread abort_soon([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    aborted = true;
+  });
+  const auto start = std::chrono::steady_clock::now();
+  try {
+    s.sample_views(5, 0);  // epoch 5 is never streamed
+    ADD_FAILURE() << "expected the cancellation to wake the wait";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("(epoch 5, index 0): cancelled"), std::string::npos) << e.what();
+  }
+  abort_soon.join();
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::milliseconds(30000));
+  s.stop();
+  s.stop();  // idempotent
 }
 
 TEST(AugmenterDataPlane, RefusesRequestsOutsideItsStage) {

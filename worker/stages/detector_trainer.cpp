@@ -15,6 +15,7 @@
 #include <utility>
 
 #include "augment/data/dataset.h"
+#include "augment/data/file_io.h"
 #include "model/checkpoint.h"
 #include "model/one_cycle_optimizer.h"
 #include "worker/stages/progress_display.h"
@@ -35,34 +36,6 @@ double seconds_since(Clock::time_point start) {
 bool file_exists(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   return static_cast<bool>(in);
-}
-
-// Byte copy through a temporary file and a rename: readers see the old
-// file or the new one.
-void copy_file_atomically(const std::string& from, const std::string& to) {
-  const std::string tmp = to + ".tmp";
-  {
-    std::ifstream in(from, std::ios::binary);
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!in || !out) throw toda::data::DatasetError("checkpoint: cannot copy " + from + " to " + tmp);
-    out << in.rdbuf();
-    out.flush();
-    if (!out) throw toda::data::DatasetError("checkpoint: writing " + tmp + " failed");
-  }
-  if (std::rename(tmp.c_str(), to.c_str()) != 0)
-    throw toda::data::DatasetError("checkpoint: cannot rename " + tmp + " to " + to);
-}
-
-void write_text_atomically(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    out << text;
-    out.flush();
-    if (!out) throw toda::data::DatasetError("checkpoint: cannot write " + tmp);
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0)
-    throw toda::data::DatasetError("checkpoint: cannot rename " + tmp + " to " + path);
 }
 
 std::string latest_state_path(const std::string& dir) { return dir + "/latest.json"; }
@@ -196,7 +169,7 @@ TrainingSummary train_detector(toda::model::CenterPointImpl& model, const Sample
     info.config_name = model.config().name;
     info.epoch = steps_done / per_epoch;
     toda::model::save_checkpoint(path, model, &optimizer, info);
-    copy_file_atomically(path, latest_checkpoint_path(options.checkpoint_dir));
+    toda::data::copy_file_atomically(path, latest_checkpoint_path(options.checkpoint_dir));
     nlohmann::ordered_json state;
     state["stage"] = options.stage;
     state["objective"] = objective.name();
@@ -209,7 +182,7 @@ TrainingSummary train_detector(toda::model::CenterPointImpl& model, const Sample
     state["world_size"] = options.world_size;
     state["checkpoint"] = std::filesystem::path(path).filename().string();
     state["wall_s"] = wall_offset + seconds_since(started);
-    write_text_atomically(latest_state_path(options.checkpoint_dir), state.dump(2) + "\n");
+    toda::data::write_file_atomically(latest_state_path(options.checkpoint_dir), state.dump(2) + "\n");
     summary.last_checkpoint = path;
     if (written.empty() || written.back() != path) written.push_back(path);
     while (options.keep_checkpoints > 0 && written.size() > static_cast<std::size_t>(options.keep_checkpoints)) {

@@ -17,6 +17,7 @@
 #include <utility>
 
 #include "augment/data/dataset.h"
+#include "augment/data/file_io.h"
 #include "model/adversarial_gradient.h"
 #include "model/box_decoding.h"
 #include "model/detection_batch.h"
@@ -240,19 +241,14 @@ PseudoLabelSummary write_pseudo_label_artifact(toda::model::CenterPointImpl& tea
   summary.mean_gradient_norm = points > 0 ? grad_norm_sum / static_cast<double>(points) : 0.0;
   summary.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   {
-    const std::string path = pseudo_label_summary_path(artifact_path);
-    const std::string tmp = path + ".partial";
-    std::ofstream out(tmp, std::ios::trunc);
-    out << nlohmann::ordered_json{{"frames", summary.frames},
-                                  {"boxes", summary.boxes},
-                                  {"mean_score", summary.mean_score},
-                                  {"mean_gradient_norm", summary.mean_gradient_norm},
-                                  {"wall_seconds", summary.wall_seconds}}
-               .dump(2)
-        << "\n";
-    out.close();
-    if (!out || std::rename(tmp.c_str(), path.c_str()) != 0)
-      throw toda::data::DatasetError("pseudo-labelling: cannot write " + path);
+    toda::data::write_file_atomically(pseudo_label_summary_path(artifact_path),
+                                      nlohmann::ordered_json{{"frames", summary.frames},
+                                                             {"boxes", summary.boxes},
+                                                             {"mean_score", summary.mean_score},
+                                                             {"mean_gradient_norm", summary.mean_gradient_norm},
+                                                             {"wall_seconds", summary.wall_seconds}}
+                                              .dump(2) +
+                                          "\n");
   }
   spdlog::info("pseudo-labelling: {} frames, {} pseudo-boxes (mean score {:.3f}), {:.1f} s -> {}", summary.frames,
                summary.boxes, summary.mean_score, summary.wall_seconds, artifact_path);

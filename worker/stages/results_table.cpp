@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "augment/data/dataset.h"
+#include "augment/data/file_io.h"
 #include "model/eval/closed_gap.h"
 
 namespace toda::stages {
@@ -111,15 +112,7 @@ ResultRow load_result_row(const std::string& path) {
 }
 
 void save_result_row(const std::string& path, const ResultRow& row) {
-  const std::string tmp = path + ".partial";
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    out << to_json(row).dump(2) << "\n";
-    if (!out) throw toda::data::DatasetError(path + ": cannot write the results file");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    throw toda::data::DatasetError(path + ": cannot move the results file into place");
-  }
+  toda::data::write_file_atomically(path, to_json(row).dump(2) + "\n");
 }
 
 void set_closed_gaps(ResultRow& row, const ResultRow& source_only, const ResultRow& oracle) {

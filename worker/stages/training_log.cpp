@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "augment/data/dataset.h"
+#include "augment/data/file_io.h"
 
 namespace toda::stages {
 
@@ -85,15 +86,9 @@ double truncate_training_log(const std::string& path, std::int64_t last_step) {
     kept.push_back(line);
   }
   in.close();
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    for (const std::string& l : kept) out << l << '\n';
-    out.flush();
-    if (!out) throw toda::data::DatasetError("training log " + path + ": cannot rewrite");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0)
-    throw toda::data::DatasetError("training log " + path + ": cannot replace it with " + tmp);
+  std::string text;
+  for (const std::string& l : kept) text += l + '\n';
+  toda::data::write_file_atomically(path, text);
   return wall;
 }
 

@@ -1,0 +1,101 @@
+#include "augment/data/file_io.h"
+
+#include <cerrno>
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <memory>
+#include <system_error>
+
+#include "augment/data/dataset.h"
+
+namespace toda::data {
+
+namespace {
+struct FileCloser {
+  void operator()(std::FILE* f) const { std::fclose(f); }
+};
+using File = std::unique_ptr<std::FILE, FileCloser>;
+
+std::string os_reason() { return std::strerror(errno); }
+
+// Writes all of `bytes` to `fd`, retrying short and interrupted writes.
+bool write_all(int fd, std::string_view bytes) {
+  std::size_t written = 0;
+  while (written < bytes.size()) {
+    const ssize_t n = ::write(fd, bytes.data() + written, bytes.size() - written);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return false;
+    written += static_cast<std::size_t>(n);
+  }
+  return true;
+}
+
+void sync_parent_folder(const std::string& path) {
+  const std::string dir = std::filesystem::path(path).parent_path().string();
+  const int fd = ::open(dir.empty() ? "." : dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) return;  // the file itself is synced; a folder we cannot open is not an error
+  ::fsync(fd);
+  ::close(fd);
+}
+}  // namespace
+
+std::string read_whole_file(const std::string& path) {
+  File f(std::fopen(path.c_str(), "rb"));
+  if (!f) throw DatasetError(path + ": cannot open: " + os_reason());
+  std::string bytes;
+  char buf[1 << 16];
+  while (true) {
+    const std::size_t got = std::fread(buf, 1, sizeof buf, f.get());
+    bytes.append(buf, got);
+    if (got < sizeof buf) break;
+  }
+  if (std::ferror(f.get())) throw DatasetError(path + ": read error: " + os_reason());
+  return bytes;
+}
+
+void write_file_atomically(const std::string& path, std::string_view bytes, Durability durability) {
+  // A temporary name of its own per write (process and counter), so writers
+  // of the same file at once each rename a whole file and none fails.
+  static std::atomic<std::uint64_t> writes{0};
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(writes.fetch_add(1));
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw DatasetError(path + ": cannot create: " + os_reason());
+  const auto give_up = [&](const char* what) {
+    const std::string reason = os_reason();
+    ::close(fd);
+    std::remove(tmp.c_str());
+    throw DatasetError(path + ": " + what + ": " + reason);
+  };
+  if (!write_all(fd, bytes)) give_up("write error");
+  if (durability == Durability::kSynced && ::fsync(fd) != 0) give_up("cannot flush to disk");
+  if (::close(fd) != 0) {
+    const std::string reason = os_reason();
+    std::remove(tmp.c_str());
+    throw DatasetError(path + ": write error: " + reason);
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::remove(tmp.c_str());
+    throw DatasetError(path + ": cannot rename from " + tmp + ": " + ec.message());
+  }
+  if (durability == Durability::kSynced) sync_parent_folder(path);
+}
+
+void copy_file_atomically(const std::string& from, const std::string& to) {
+  write_file_atomically(to, read_whole_file(from));
+}
+
+void make_directories(const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw DatasetError(dir + ": cannot create directory: " + ec.message());
+}
+
+}  // namespace toda::data
