@@ -67,6 +67,7 @@ if [[ -n "$SEEDS_TABLE" ]]; then
     done
   done < <("$TODA" run --plan "$RUNS" --size "$SIZE")
   (( ${#found[@]} )) || { echo "run_benchmark: no finished runs for seeds $SEEDS_TABLE" >&2; exit 1; }
+  mkdir -p "$OUT"
   "$TODA" run --table "${found[@]}" --source-only source_only --oracle oracle | tee "$OUT/table_seeds.md"
   "$TODA" run --table "${found[@]}" --source-only source_only --oracle oracle --json >"$OUT/table_seeds.json"
   exit 0

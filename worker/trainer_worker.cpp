@@ -17,6 +17,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "augment/data/file_io.h"
 #include "model/synced_batch_norm.h"
 #include "worker/process_group.h"
 #include "worker/service_stage.h"
@@ -39,12 +40,9 @@ class Aborted : public std::runtime_error {
 
 bool stop_requested(const TrainerWorkerOptions& o) { return o.stop && o.stop->load(); }
 
-void copy_file(const std::string& from, const std::string& to) {
-  std::ifstream in(from, std::ios::binary);
-  std::ofstream out(to, std::ios::binary | std::ios::trunc);
-  if (!in || !out) throw std::runtime_error("cannot copy " + from + " to " + to);
-  out << in.rdbuf();
-  if (!out) throw std::runtime_error("copying " + from + " to " + to + " failed");
+// The assignment is to end now: the worker is stopping or the coordinator aborted it.
+bool assignment_stopped(const WorkerSession& session, const v1::Assignment& a, const TrainerWorkerOptions& o) {
+  return stop_requested(o) || session.aborted(a.assignment_id());
 }
 
 v1::Artifact artifact(v1::ArtifactKind kind, const std::string& uri, std::int64_t step, bool final) {
@@ -90,7 +88,7 @@ void adopt_checkpoint(const v1::Assignment& a, const std::string& checkpoint_dir
     if (in.kind() != v1::ARTIFACT_KIND_CHECKPOINT || in.stage() != a.stage() || in.step() != a.start_step()) continue;
     const std::string dir = std::filesystem::path(in.uri()).parent_path().string();
     std::filesystem::create_directories(checkpoint_dir);
-    copy_file(in.uri(), stages::latest_checkpoint_path(checkpoint_dir));
+    toda::data::copy_file_atomically(in.uri(), stages::latest_checkpoint_path(checkpoint_dir));
     // The previous attempt's latest.json describes its newest checkpoint,
     // which may be newer than the one the coordinator registered (a rank
     // died between writing and reporting it): keep its run identity, name
@@ -102,9 +100,7 @@ void adopt_checkpoint(const v1::Assignment& a, const std::string& checkpoint_dir
     state["checkpoint"] = std::filesystem::path(in.uri()).filename().string();
     state.erase("epoch");
     state.erase("wall_s");  // the training log's time at that step is used instead
-    std::ofstream state_out(checkpoint_dir + "/latest.json", std::ios::trunc);
-    state_out << state.dump(2) << "\n";
-    if (!state_out.flush()) throw std::runtime_error("resume: cannot write " + checkpoint_dir + "/latest.json");
+    toda::data::write_file_atomically(checkpoint_dir + "/latest.json", state.dump(2) + "\n");
     spdlog::info("trainer: resuming {} at step {} from {}", a.assignment_id(), a.start_step(), in.uri());
     return;
   }
@@ -151,7 +147,7 @@ class TrainingRun {
     so.end_step = a_.end_step();
     // An abort must not leave the rank reopening a dead stream until the
     // connect timeout: the source closes its streams and wakes the step.
-    so.cancelled = [this] { return stop_requested(o_) || session_.aborted(a_.assignment_id()); };
+    so.cancelled = [this] { return assignment_stopped(session_, a_, o_); };
     samples_ = std::make_unique<StreamedSampleSource>(so);
 
     const std::string checkpoint_dir = a_.output_dir() + "/checkpoints";
@@ -391,7 +387,7 @@ void run_assignment(WorkerSession& session, const v1::Assignment& a, const Train
     spdlog::error("trainer: {} failed: {}", a.assignment_id(), e.what());
     session.complete(a.assignment_id(), false, e.what(), false);
   } catch (const std::exception& e) {
-    if (stop_requested(o) || session.aborted(a.assignment_id())) {  // e.g. the cancelled sample stream
+    if (assignment_stopped(session, a, o)) {  // e.g. the cancelled sample stream
       spdlog::warn("trainer: {} stopped: {}", a.assignment_id(), e.what());
     } else {
       spdlog::error("trainer: {} failed: {}", a.assignment_id(), e.what());

@@ -89,6 +89,18 @@ void write_file_atomically(const std::string& path, std::string_view bytes, Dura
 }
 
 void copy_file_atomically(const std::string& from, const std::string& to) {
+  // Every write here replaces a file by a rename and none writes in place,
+  // so a hard link is as good as a copy and moves no bytes; across
+  // filesystems (or where links are refused) the bytes are copied.
+  static std::atomic<std::uint64_t> links{0};
+  const std::string tmp = to + ".link." + std::to_string(::getpid()) + "." + std::to_string(links.fetch_add(1));
+  if (::link(from.c_str(), tmp.c_str()) == 0) {
+    std::error_code ec;
+    std::filesystem::rename(tmp, to, ec);
+    if (!ec) return;
+    std::remove(tmp.c_str());
+    throw DatasetError(to + ": cannot rename from " + tmp + ": " + ec.message());
+  }
   write_file_atomically(to, read_whole_file(from));
 }
 

@@ -29,7 +29,9 @@ void write_file_atomically(const std::string& path, std::string_view bytes,
                            Durability durability = Durability::kAtomic);
 
 // Copies `from` over `to` atomically (a reader of `to` sees the old file or
-// the whole copy).
+// the whole copy): a hard link renamed over `to` where the filesystem
+// allows, which is sound because no file is ever rewritten in place; a
+// byte copy otherwise.
 void copy_file_atomically(const std::string& from, const std::string& to);
 
 // Creates `dir` and its parents. Throws DatasetError on failure.

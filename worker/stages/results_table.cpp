@@ -1,7 +1,6 @@
 #include "worker/stages/results_table.h"
 
 #include <cmath>
-#include <cstdio>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -9,17 +8,10 @@
 #include "augment/data/dataset.h"
 #include "augment/data/file_io.h"
 #include "model/eval/closed_gap.h"
+#include "worker/stages/table_cells.h"
 
 namespace toda::stages {
 namespace {
-
-nlohmann::ordered_json number_or_null(double v) {
-  return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr);
-}
-
-nlohmann::ordered_json optional_number(const std::optional<double>& v) {
-  return v ? number_or_null(*v) : nlohmann::ordered_json(nullptr);
-}
 
 double read_number(const nlohmann::json& j, const char* key, const std::string& where) {
   if (!j.contains(key)) throw toda::data::DatasetError(where + ": results row has no '" + key + "'");
@@ -34,21 +26,14 @@ std::optional<double> read_optional(const nlohmann::json& j, const char* key, co
   return j.at(key).get<double>();
 }
 
-std::string fixed(double v, int digits) {
-  if (!std::isfinite(v)) return "-";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
-  return buf;
-}
+}  // namespace
 
-std::optional<double> gap(double value, double source_only, double oracle) {
+std::optional<double> defined_closed_gap(double value, double source_only, double oracle) {
   if (!(std::isfinite(value) && std::isfinite(source_only) && std::isfinite(oracle)) || !(oracle > source_only)) {
     return std::nullopt;
   }
   return toda::eval::closed_gap(value, source_only, oracle);
 }
-
-}  // namespace
 
 nlohmann::ordered_json to_json(const ResultRow& r) {
   nlohmann::ordered_json times = nlohmann::ordered_json::array();
@@ -116,8 +101,8 @@ void save_result_row(const std::string& path, const ResultRow& row) {
 }
 
 void set_closed_gaps(ResultRow& row, const ResultRow& source_only, const ResultRow& oracle) {
-  row.closed_gap_ap = gap(row.ap, source_only.ap, oracle.ap);
-  row.closed_gap_nds = gap(row.nds, source_only.nds, oracle.nds);
+  row.closed_gap_ap = defined_closed_gap(row.ap, source_only.ap, oracle.ap);
+  row.closed_gap_nds = defined_closed_gap(row.nds, source_only.nds, oracle.nds);
 }
 
 std::string format_results_table(const std::vector<ResultRow>& rows) {
@@ -125,12 +110,11 @@ std::string format_results_table(const std::vector<ResultRow>& rows) {
   s << "| run | labels | AP | NDS | KITTI AP_3D R40 | closed gap AP | closed gap NDS | pseudo-boxes / frame | wall s |\n"
     << "|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& r : rows) {
-    s << "| " << r.name << " | " << fixed(r.label_fraction * 100.0, r.label_fraction * 100 < 1 ? 1 : 0) << "% | "
-      << fixed(r.ap * 100, 1) << " | " << fixed(r.nds * 100, 1) << " | " << fixed(r.kitti_ap * 100, 1) << " | "
-      << (r.closed_gap_ap ? fixed(*r.closed_gap_ap * 100, 1) + "%" : "-") << " | "
-      << (r.closed_gap_nds ? fixed(*r.closed_gap_nds * 100, 1) + "%" : "-") << " | "
-      << (r.pseudo_boxes_per_frame ? fixed(*r.pseudo_boxes_per_frame, 2) : "-") << " | " << fixed(r.total_seconds, 0)
-      << " |\n";
+    s << "| " << r.name << " | " << labels_cell(r.label_fraction) << " | " << fixed_cell(r.ap * 100, 1) << " | "
+      << fixed_cell(r.nds * 100, 1) << " | " << fixed_cell(r.kitti_ap * 100, 1) << " | " << gap_cell(r.closed_gap_ap)
+      << " | " << gap_cell(r.closed_gap_nds) << " | "
+      << (r.pseudo_boxes_per_frame ? fixed_cell(*r.pseudo_boxes_per_frame, 2) : "-") << " | "
+      << fixed_cell(r.total_seconds, 0) << " |\n";
   }
   return s.str();
 }

@@ -53,6 +53,10 @@ ResultRow row_from_json(const nlohmann::json& json, const std::string& where);
 ResultRow load_result_row(const std::string& path);
 void save_result_row(const std::string& path, const ResultRow& row);
 
+// The closed gap of `value`, or unset when any input is not finite or the
+// oracle does not beat source-only.
+std::optional<double> defined_closed_gap(double value, double source_only, double oracle);
+
 // Sets the closed gaps of `row` from the two references; leaves them unset
 // when the oracle does not beat source-only in a metric.
 void set_closed_gaps(ResultRow& row, const ResultRow& source_only, const ResultRow& oracle);

@@ -2,43 +2,26 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <map>
 #include <sstream>
 #include <stdexcept>
 
-#include "model/eval/closed_gap.h"
+#include "worker/stages/table_cells.h"
 
 namespace toda::stages {
 namespace {
 
-std::string fixed(double v, int digits) {
-  if (!std::isfinite(v)) return "-";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
-  return buf;
-}
-
 // "62.9 ± 5.1" in percent; the mean alone for one seed.
 std::string percent_spread(const Spread& s) {
   if (s.n == 0) return "-";
-  std::string out = fixed(s.mean * 100, 1);
-  if (s.n > 1) out += " ± " + fixed(s.sd * 100, 1);
+  std::string out = fixed_cell(s.mean * 100, 1);
+  if (s.n > 1) out += " ± " + fixed_cell(s.sd * 100, 1);
   return out;
-}
-
-nlohmann::ordered_json number_or_null(double v) {
-  return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr);
 }
 
 nlohmann::ordered_json spread_json(const Spread& s) {
   return {{"mean", number_or_null(s.mean)}, {"sd", number_or_null(s.sd)}, {"min", number_or_null(s.min)},
           {"max", number_or_null(s.max)},   {"n", s.n}};
-}
-
-std::optional<double> gap_of_means(const Spread& value, const Spread& source_only, const Spread& oracle) {
-  if (value.n == 0 || source_only.n == 0 || oracle.n == 0 || !(oracle.mean > source_only.mean)) return std::nullopt;
-  return toda::eval::closed_gap(value.mean, source_only.mean, oracle.mean);
 }
 
 }  // namespace
@@ -120,10 +103,11 @@ bool set_closed_gaps_of_means(std::vector<SeedSummaryRow>& rows, const std::stri
     if (r.name == oracle) best = &r;
   }
   if (!so || !best) return false;
-  const Spread so_ap = so->ap, so_nds = so->nds, oracle_ap = best->ap, oracle_nds = best->nds;
+  // A spread of no values has a NaN mean, which leaves the gap unset.
+  const double so_ap = so->ap.mean, so_nds = so->nds.mean, oracle_ap = best->ap.mean, oracle_nds = best->nds.mean;
   for (auto& r : rows) {
-    r.closed_gap_ap = gap_of_means(r.ap, so_ap, oracle_ap);
-    r.closed_gap_nds = gap_of_means(r.nds, so_nds, oracle_nds);
+    r.closed_gap_ap = defined_closed_gap(r.ap.mean, so_ap, oracle_ap);
+    r.closed_gap_nds = defined_closed_gap(r.nds.mean, so_nds, oracle_nds);
   }
   return true;
 }
@@ -137,14 +121,12 @@ std::string format_seed_summary_table(const std::vector<SeedSummaryRow>& rows) {
     std::string seeds, per_seed;
     for (std::size_t i = 0; i < r.seeds.size(); ++i) {
       seeds += (i ? "," : "") + std::to_string(r.seeds[i]);
-      per_seed += (i ? " / " : "") + fixed(r.ap_per_seed[i] * 100, 1);
+      per_seed += (i ? " / " : "") + fixed_cell(r.ap_per_seed[i] * 100, 1);
     }
-    s << "| " << r.name << " | " << fixed(r.label_fraction * 100.0, r.label_fraction * 100 < 1 ? 1 : 0) << "% | "
-      << seeds << " | " << percent_spread(r.ap) << " | " << percent_spread(r.nds) << " | "
-      << percent_spread(r.kitti_ap) << " | " << (r.closed_gap_ap ? fixed(*r.closed_gap_ap * 100, 1) + "%" : "-")
-      << " | " << (r.closed_gap_nds ? fixed(*r.closed_gap_nds * 100, 1) + "%" : "-") << " | "
-      << (r.pseudo_boxes_per_frame ? fixed(r.pseudo_boxes_per_frame->mean, 2) : "-") << " | "
-      << fixed(r.total_seconds.mean, 0) << " | " << per_seed << " |\n";
+    s << "| " << r.name << " | " << labels_cell(r.label_fraction) << " | " << seeds << " | " << percent_spread(r.ap)
+      << " | " << percent_spread(r.nds) << " | " << percent_spread(r.kitti_ap) << " | " << gap_cell(r.closed_gap_ap) << " | " << gap_cell(r.closed_gap_nds)
+      << " | " << (r.pseudo_boxes_per_frame ? fixed_cell(r.pseudo_boxes_per_frame->mean, 2) : "-") << " | "
+      << fixed_cell(r.total_seconds.mean, 0) << " | " << per_seed << " |\n";
   }
   return s.str();
 }
@@ -153,9 +135,6 @@ nlohmann::ordered_json to_json(const SeedSummaryRow& r) {
   nlohmann::ordered_json per_seed = nlohmann::ordered_json::array();
   for (std::size_t i = 0; i < r.seeds.size(); ++i)
     per_seed.push_back({{"seed", r.seeds[i]}, {"ap", number_or_null(r.ap_per_seed[i])}});
-  auto optional_number = [](const std::optional<double>& v) {
-    return v ? number_or_null(*v) : nlohmann::ordered_json(nullptr);
-  };
   return {{"name", r.name},
           {"label_fraction", r.label_fraction},
           {"seeds", r.seeds},
