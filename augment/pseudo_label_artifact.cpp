@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "augment/data/dataset.h"
+#include "augment/data/file_io.h"
 #include "augment/data/waymo_crc32c.h"
 
 namespace toda::augment {
@@ -95,7 +96,7 @@ std::uint64_t points_fingerprint(const toda::data::PointCloud& points) {
 }
 
 PseudoLabelArtifactWriter::PseudoLabelArtifactWriter(std::string path, const std::string& header_json)
-    : path_(std::move(path)) {
+    : path_(std::move(path)), partial_(toda::data::temporary_path_for(path_, "partial")) {
   nlohmann::json header;
   try {
     header = nlohmann::json::parse(header_json.empty() ? "{}" : header_json);
@@ -107,8 +108,8 @@ PseudoLabelArtifactWriter::PseudoLabelArtifactWriter(std::string path, const std
   header["format_version"] = kFormatVersion;
   const std::filesystem::path target(path_);
   if (target.has_parent_path()) std::filesystem::create_directories(target.parent_path());
-  out_.open(path_ + ".partial", std::ios::binary | std::ios::trunc);
-  if (!out_) throw DatasetError(path_ + ".partial: cannot create the pseudo-label artifact");
+  out_.open(partial_, std::ios::binary | std::ios::trunc);
+  if (!out_) throw DatasetError(partial_ + ": cannot create the pseudo-label artifact");
   std::string head(kMagic, sizeof kMagic);
   put_string(head, header.dump());
   out_.write(head.data(), static_cast<std::streamsize>(head.size()));
@@ -118,7 +119,7 @@ PseudoLabelArtifactWriter::~PseudoLabelArtifactWriter() {
   if (!finished_) {
     out_.close();
     std::error_code ec;
-    std::filesystem::remove(path_ + ".partial", ec);
+    std::filesystem::remove(partial_, ec);
   }
 }
 
@@ -159,7 +160,7 @@ void PseudoLabelArtifactWriter::add(const std::string& frame_id, const toda::dat
   put<std::uint32_t>(head, toda::data::waymo::crc32c(body));
   out_.write(head.data(), static_cast<std::streamsize>(head.size()));
   out_.write(body.data(), static_cast<std::streamsize>(body.size()));
-  if (!out_) throw DatasetError(path_ + ".partial: write failed");
+  if (!out_) throw DatasetError(partial_ + ": write failed");
   offsets_[frame_id] = offset;
 }
 
@@ -176,9 +177,9 @@ void PseudoLabelArtifactWriter::finish() {
   index.append(kIndexMagic, sizeof kIndexMagic);
   out_.write(index.data(), static_cast<std::streamsize>(index.size()));
   out_.close();
-  if (!out_) throw DatasetError(path_ + ".partial: write failed");
+  if (!out_) throw DatasetError(partial_ + ": write failed");
   std::error_code ec;
-  std::filesystem::rename(path_ + ".partial", path_, ec);
+  std::filesystem::rename(partial_, path_, ec);
   if (ec) throw DatasetError(path_ + ": cannot move the artifact into place: " + ec.message());
   finished_ = true;
 }

@@ -15,8 +15,10 @@
 //   footer:     u64 index_offset  "TODAPLIX"
 //
 // Guarantees:
-//  - The writer writes to "<path>.partial" and renames on finish(), so a
-//    crashed pseudo-labelling pass never leaves a file that looks complete.
+//  - The writer writes to "<path>.partial.<pid>.<n>" (a name of its own, so
+//    two passes over one path never share a file) and renames on finish(),
+//    so a crashed pseudo-labelling pass never leaves a file that looks
+//    complete, and a failed one leaves the earlier artifact in place.
 //  - Every record is CRC-checked on read; a truncated or corrupt file, an
 //    unknown frame id or a frame whose points no longer match the
 //    fingerprint (the scan changed since the teacher saw it) throws
@@ -66,6 +68,7 @@ class PseudoLabelArtifactWriter {
 
  private:
   std::string path_;
+  std::string partial_;  // where the records go until finish() renames it to path_
   std::ofstream out_;
   std::map<std::string, std::uint64_t> offsets_;
   bool finished_ = false;

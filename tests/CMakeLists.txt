@@ -138,6 +138,13 @@ add_test(NAME local_cluster_restart_check
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/scripts/local_cluster_restart_check.sh"
           "${CMAKE_BINARY_DIR}/bin/toda" "${CMAKE_SOURCE_DIR}")
 set_tests_properties(local_cluster_restart_check PROPERTIES TIMEOUT 600)
+# A user cancels an experiment mid-stage: both trainers stop at once (not
+# after the sample stream's connect timeout), the checkpoint is kept, and
+# the same cluster runs the next experiment to SUCCEEDED.
+add_test(NAME local_cluster_cancel_check
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/scripts/local_cluster_cancel_check.sh"
+          "${CMAKE_BINARY_DIR}/bin/toda" "${CMAKE_SOURCE_DIR}")
+set_tests_properties(local_cluster_cancel_check PROPERTIES TIMEOUT 600)
 # Debian's prometheus scrapes every process of a `toda up` cluster and
 # promtool checks each /metrics (skips, code 77, without prometheus).
 add_test(NAME prometheus_scrape_check

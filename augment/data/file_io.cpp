@@ -59,11 +59,15 @@ std::string read_whole_file(const std::string& path) {
   return bytes;
 }
 
+std::string temporary_path_for(const std::string& path, std::string_view tag) {
+  // Process and counter: writers of the same file at once each rename a
+  // whole file of their own, and none fails.
+  static std::atomic<std::uint64_t> names{0};
+  return path + "." + std::string(tag) + "." + std::to_string(::getpid()) + "." + std::to_string(names.fetch_add(1));
+}
+
 void write_file_atomically(const std::string& path, std::string_view bytes, Durability durability) {
-  // A temporary name of its own per write (process and counter), so writers
-  // of the same file at once each rename a whole file and none fails.
-  static std::atomic<std::uint64_t> writes{0};
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(writes.fetch_add(1));
+  const std::string tmp = temporary_path_for(path);
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) throw DatasetError(path + ": cannot create: " + os_reason());
   const auto give_up = [&](const char* what) {
@@ -92,8 +96,7 @@ void copy_file_atomically(const std::string& from, const std::string& to) {
   // Every write here replaces a file by a rename and none writes in place,
   // so a hard link is as good as a copy and moves no bytes; across
   // filesystems (or where links are refused) the bytes are copied.
-  static std::atomic<std::uint64_t> links{0};
-  const std::string tmp = to + ".link." + std::to_string(::getpid()) + "." + std::to_string(links.fetch_add(1));
+  const std::string tmp = temporary_path_for(to, "link");
   if (::link(from.c_str(), tmp.c_str()) == 0) {
     std::error_code ec;
     std::filesystem::rename(tmp, to, ec);

@@ -34,6 +34,11 @@ void write_file_atomically(const std::string& path, std::string_view bytes,
 // byte copy otherwise.
 void copy_file_atomically(const std::string& from, const std::string& to);
 
+// A name beside `path` that no other write of this process or any other
+// uses: "<path>.<tag>.<pid>.<n>". For writers that stream a large file (the
+// pseudo-label artifact) and rename it over `path` once complete.
+std::string temporary_path_for(const std::string& path, std::string_view tag = "tmp");
+
 // Creates `dir` and its parents. Throws DatasetError on failure.
 void make_directories(const std::string& dir);
 

@@ -69,7 +69,48 @@ TEST(PseudoLabelArtifact, UnfinishedWriterLeavesNothing) {
     w.add("a", a.points, {}, gradient_of(3, 1));
   }
   EXPECT_FALSE(std::filesystem::exists(path));
-  EXPECT_FALSE(std::filesystem::exists(path + ".partial"));
+  EXPECT_TRUE(std::filesystem::is_empty(dir.path)) << "the partial file must be removed";
+}
+
+TEST(PseudoLabelArtifact, TwoWritersOfOnePathNeverShareAFile) {
+  ScratchDir dir("pl_two_writers");
+  const std::string path = dir.path + "/p.todapl";
+  const Frame a = scan("a", 4, 0), b = scan("b", 6, 2);
+  {
+    PseudoLabelArtifactWriter first(path, R"({"pass": 1})");
+    PseudoLabelArtifactWriter second(path, R"({"pass": 2})");
+    first.add("a", a.points, a.boxes, gradient_of(4, 1));
+    second.add("b", b.points, {}, gradient_of(6, 2));
+    first.finish();
+    PseudoLabelArtifactReader after_first(path);
+    EXPECT_EQ(after_first.frame_ids(), (std::vector<std::string>{"a"}));
+    second.finish();
+  }
+  PseudoLabelArtifactReader r(path);  // the last finish wins, whole
+  EXPECT_TRUE(contains(r.header_json(), "\"pass\":2"));
+  EXPECT_EQ(r.frame_ids(), (std::vector<std::string>{"b"}));
+  EXPECT_TRUE(r.read_for(b).gradient.isApprox(gradient_of(6, 2), 0.f));
+  std::size_t files = 0;
+  for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(dir.path)) ++files;
+  EXPECT_EQ(files, 1u) << "no partial file may be left";
+}
+
+TEST(PseudoLabelArtifact, AnAbandonedPassKeepsTheEarlierArtifact) {
+  ScratchDir dir("pl_abandoned");
+  const std::string path = dir.path + "/p.todapl";
+  const Frame a = scan("a", 5, 0);
+  {
+    PseudoLabelArtifactWriter w(path, "{}");
+    w.add("a", a.points, a.boxes, gradient_of(5, 1));
+    w.finish();
+  }
+  {
+    PseudoLabelArtifactWriter w(path, "{}");  // a second pass that dies before finish()
+    w.add("b", a.points, {}, gradient_of(5, 3));
+  }
+  PseudoLabelArtifactReader r(path);
+  EXPECT_EQ(r.frame_ids(), (std::vector<std::string>{"a"}));
+  EXPECT_TRUE(r.read_for(a).gradient.isApprox(gradient_of(5, 1), 0.f));
 }
 
 TEST(PseudoLabelArtifact, WriterValidates) {

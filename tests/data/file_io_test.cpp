@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <atomic>
 #include <filesystem>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -97,6 +98,18 @@ TEST_F(FileIo, CopiesAWholeFile) {
   EXPECT_THROW(copy_file_atomically(dir_ + "/absent.pt", dir_ + "/to.pt"), DatasetError);
   EXPECT_EQ(read_whole_file(dir_ + "/to.pt"), bytes);  // a failed copy keeps the old file
   EXPECT_EQ(names(), (std::vector<std::string>{"from.pt", "to.pt"}));
+}
+
+TEST_F(FileIo, TemporaryNamesAreBesideThePathAndNeverRepeat) {
+  const std::string path = dir_ + "/pseudo_labels.todapl";
+  std::set<std::string> seen;
+  for (int i = 0; i < 100; ++i) {
+    const std::string name = temporary_path_for(path, "partial");
+    EXPECT_EQ(fs::path(name).parent_path(), fs::path(dir_));
+    EXPECT_EQ(name.rfind(path + ".partial.", 0), 0u) << name;
+    EXPECT_TRUE(seen.insert(name).second) << name << " was handed out twice";
+  }
+  EXPECT_NE(temporary_path_for(path), temporary_path_for(path));
 }
 
 }  // namespace
