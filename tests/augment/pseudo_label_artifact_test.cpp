@@ -37,6 +37,13 @@ PointGradient gradient_of(int n, float scale) {
   return g;
 }
 
+// A finished artifact at `path` holding the one frame `f` with `gradient`.
+void write_one_frame(const std::string& path, const Frame& f, const PointGradient& gradient) {
+  PseudoLabelArtifactWriter w(path, "{}");
+  w.add(f.frame_id, f.points, f.boxes, gradient);
+  w.finish();
+}
+
 TEST(PseudoLabelArtifact, RoundTrip) {
   ScratchDir dir("pl_artifact");
   const std::string path = dir.path + "/exp/pseudo_labels.todapl";
@@ -99,11 +106,7 @@ TEST(PseudoLabelArtifact, AnAbandonedPassKeepsTheEarlierArtifact) {
   ScratchDir dir("pl_abandoned");
   const std::string path = dir.path + "/p.todapl";
   const Frame a = scan("a", 5, 0);
-  {
-    PseudoLabelArtifactWriter w(path, "{}");
-    w.add("a", a.points, a.boxes, gradient_of(5, 1));
-    w.finish();
-  }
+  write_one_frame(path, a, gradient_of(5, 1));
   {
     PseudoLabelArtifactWriter w(path, "{}");  // a second pass that dies before finish()
     w.add("b", a.points, {}, gradient_of(5, 3));
@@ -130,11 +133,7 @@ TEST(PseudoLabelArtifact, DetectsCorruptionTruncationAndChangedScans) {
   ScratchDir dir("pl_corrupt");
   const std::string path = dir.path + "/p.todapl";
   const Frame a = scan("a", 20, 0);
-  {
-    PseudoLabelArtifactWriter w(path, "{}");
-    w.add("a", a.points, a.boxes, gradient_of(20, 1));
-    w.finish();
-  }
+  write_one_frame(path, a, gradient_of(20, 1));
   PseudoLabelArtifactReader ok(path);
   EXPECT_TRUE(contains(error_of([&] { ok.read("zz"); }), "no pseudo-labels for frame 'zz'"));
   EXPECT_TRUE(contains(error_of([&] { ok.read_for(scan("a", 20, 1.f)); }), "differs from the one"));
