@@ -178,9 +178,7 @@ void PseudoLabelArtifactWriter::finish() {
   out_.write(index.data(), static_cast<std::streamsize>(index.size()));
   out_.close();
   if (!out_) throw DatasetError(partial_ + ": write failed");
-  std::error_code ec;
-  std::filesystem::rename(partial_, path_, ec);
-  if (ec) throw DatasetError(path_ + ": cannot move the artifact into place: " + ec.message());
+  toda::data::rename_durably(partial_, path_);  // minutes of teacher passes: keep them over a power loss
   finished_ = true;
 }
 

@@ -16,9 +16,10 @@
 //
 // Guarantees:
 //  - The writer writes to "<path>.partial.<pid>.<n>" (a name of its own, so
-//    two passes over one path never share a file) and renames on finish(),
-//    so a crashed pseudo-labelling pass never leaves a file that looks
-//    complete, and a failed one leaves the earlier artifact in place.
+//    two passes over one path never share a file); finish() flushes it to
+//    disk and renames it into place. A crashed pseudo-labelling pass never
+//    leaves a file that looks complete, a failed one leaves the earlier
+//    artifact in place, and a finished one survives a power loss.
 //  - Every record is CRC-checked on read; a truncated or corrupt file, an
 //    unknown frame id or a frame whose points no longer match the
 //    fingerprint (the scan changed since the teacher saw it) throws

@@ -107,6 +107,21 @@ void copy_file_atomically(const std::string& from, const std::string& to) {
   write_file_atomically(to, read_whole_file(from));
 }
 
+void rename_durably(const std::string& from, const std::string& to) {
+  const int fd = ::open(from.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw DatasetError(from + ": cannot open to flush: " + os_reason());
+  if (::fsync(fd) != 0) {
+    const std::string reason = os_reason();
+    ::close(fd);
+    throw DatasetError(from + ": cannot flush to disk: " + reason);
+  }
+  ::close(fd);
+  std::error_code ec;
+  std::filesystem::rename(from, to, ec);
+  if (ec) throw DatasetError(to + ": cannot rename from " + from + ": " + ec.message());
+  sync_parent_folder(to);
+}
+
 void make_directories(const std::string& dir) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);

@@ -39,6 +39,11 @@ void copy_file_atomically(const std::string& from, const std::string& to);
 // pseudo-label artifact) and rename it over `path` once complete.
 std::string temporary_path_for(const std::string& path, std::string_view tag = "tmp");
 
+// Moves the finished file `from` over `to` by a rename, first flushing it to
+// disk and afterwards its folder (as Durability::kSynced does), for files
+// streamed into a temporary_path_for name. Throws DatasetError naming both.
+void rename_durably(const std::string& from, const std::string& to);
+
 // Creates `dir` and its parents. Throws DatasetError on failure.
 void make_directories(const std::string& dir);
 

@@ -100,6 +100,26 @@ TEST_F(FileIo, CopiesAWholeFile) {
   EXPECT_EQ(names(), (std::vector<std::string>{"from.pt", "to.pt"}));
 }
 
+TEST_F(FileIo, RenamesAStreamedFileDurablyIntoPlace) {
+  const std::string path = dir_ + "/pseudo_labels.todapl";
+  write_file_atomically(path, "earlier pass");
+  const std::string partial = temporary_path_for(path, "partial");
+  write_file_atomically(partial, "this pass");
+  rename_durably(partial, path);
+  EXPECT_EQ(read_whole_file(path), "this pass");
+  EXPECT_EQ(names(), std::vector<std::string>{"pseudo_labels.todapl"});
+  const std::string error = [&] {
+    try {
+      rename_durably(partial, path);  // already moved
+    } catch (const DatasetError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  }();
+  EXPECT_NE(error.find(partial), std::string::npos) << error;
+  EXPECT_EQ(read_whole_file(path), "this pass");  // a failed move keeps the file
+}
+
 TEST_F(FileIo, TemporaryNamesAreBesideThePathAndNeverRepeat) {
   const std::string path = dir_ + "/pseudo_labels.todapl";
   std::set<std::string> seen;
