@@ -36,6 +36,16 @@ bool write_all(int fd, std::string_view bytes) {
   return true;
 }
 
+// Renames the finished temporary file `tmp` over `path`; on failure removes
+// `tmp` and throws naming both.
+void rename_into_place(const std::string& tmp, const std::string& path) {
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (!ec) return;
+  std::remove(tmp.c_str());
+  throw DatasetError(path + ": cannot rename from " + tmp + ": " + ec.message());
+}
+
 void sync_parent_folder(const std::string& path) {
   const std::string dir = std::filesystem::path(path).parent_path().string();
   const int fd = ::open(dir.empty() ? "." : dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
@@ -83,12 +93,7 @@ void write_file_atomically(const std::string& path, std::string_view bytes, Dura
     std::remove(tmp.c_str());
     throw DatasetError(path + ": write error: " + reason);
   }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::remove(tmp.c_str());
-    throw DatasetError(path + ": cannot rename from " + tmp + ": " + ec.message());
-  }
+  rename_into_place(tmp, path);
   if (durability == Durability::kSynced) sync_parent_folder(path);
 }
 
@@ -97,13 +102,7 @@ void copy_file_atomically(const std::string& from, const std::string& to) {
   // so a hard link is as good as a copy and moves no bytes; across
   // filesystems (or where links are refused) the bytes are copied.
   const std::string tmp = temporary_path_for(to, "link");
-  if (::link(from.c_str(), tmp.c_str()) == 0) {
-    std::error_code ec;
-    std::filesystem::rename(tmp, to, ec);
-    if (!ec) return;
-    std::remove(tmp.c_str());
-    throw DatasetError(to + ": cannot rename from " + tmp + ": " + ec.message());
-  }
+  if (::link(from.c_str(), tmp.c_str()) == 0) return rename_into_place(tmp, to);
   write_file_atomically(to, read_whole_file(from));
 }
 
@@ -116,9 +115,7 @@ void rename_durably(const std::string& from, const std::string& to) {
     throw DatasetError(from + ": cannot flush to disk: " + reason);
   }
   ::close(fd);
-  std::error_code ec;
-  std::filesystem::rename(from, to, ec);
-  if (ec) throw DatasetError(to + ": cannot rename from " + from + ": " + ec.message());
+  rename_into_place(from, to);
   sync_parent_folder(to);
 }
 

@@ -41,7 +41,8 @@ std::string temporary_path_for(const std::string& path, std::string_view tag = "
 
 // Moves the finished file `from` over `to` by a rename, first flushing it to
 // disk and afterwards its folder (as Durability::kSynced does), for files
-// streamed into a temporary_path_for name. Throws DatasetError naming both.
+// streamed into a temporary_path_for name. Throws DatasetError naming both
+// (a failed rename removes `from`).
 void rename_durably(const std::string& from, const std::string& to);
 
 // Creates `dir` and its parents. Throws DatasetError on failure.
