@@ -58,7 +58,7 @@ std::uint64_t check_header(const unsigned char* header, const std::string& name,
 }
 
 // Checks that a record of `length` data bytes starting at `offset` fits in
-// `available` bytes of input.
+// `available` bytes of input, and in the record limit.
 void check_fits(std::uint64_t length, std::uint64_t offset, std::uint64_t available,
                 const std::string& name, std::int64_t index) {
   const std::uint64_t overhead = kTfRecordHeaderBytes + kTfRecordFooterBytes;
@@ -67,6 +67,10 @@ void check_fits(std::uint64_t length, std::uint64_t offset, std::uint64_t availa
     fail(name, index, offset,
          "truncated record: the header announces " + std::to_string(length) + " data bytes (+" +
              std::to_string(overhead) + " framing bytes), but only " + std::to_string(room) + " bytes remain");
+  if (length > kMaxTfRecordBytes)
+    fail(name, index, offset,
+         "record of " + std::to_string(length) + " data bytes, more than the " + std::to_string(kMaxTfRecordBytes) +
+             " a record may have; not read");
 }
 
 void check_data_crc(const void* data, std::uint64_t length, const unsigned char* footer,

@@ -6,7 +6,8 @@
 //
 // Guarantees: every record handed out has had both CRCs checked (the one
 // exception, TfRecordReader::read_prefix, says so). A bad CRC, a truncated
-// header or a record running past the end of the input throws
+// header, a record longer than kMaxTfRecordBytes or a record running past
+// the end of the input throws
 // toda::data::DatasetError naming the file, the record index and the byte
 // offset of the record's header. Nothing here loads a whole file: the
 // reader works record by record, so multi-GB files are fine. parse_tfrecords
@@ -23,6 +24,11 @@ namespace toda::data::waymo {
 
 inline constexpr std::size_t kTfRecordHeaderBytes = 12;  // length + masked CRC of it
 inline constexpr std::size_t kTfRecordFooterBytes = 4;   // masked CRC of the data
+// The most data bytes one record may have (a Waymo v1 Frame, camera images
+// included, is a few MB). A longer record is refused from its header, before
+// any of its data is read or memory is allocated for it, even when the file
+// does hold that many bytes.
+inline constexpr std::uint64_t kMaxTfRecordBytes = std::uint64_t{256} << 20;
 
 // Where one record sits in its file.
 struct TfRecordLocation {

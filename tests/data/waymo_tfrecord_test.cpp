@@ -190,6 +190,41 @@ TEST(TfRecord, TruncatedFiles) {
   }
 }
 
+// A record whose header announces more than kMaxTfRecordBytes is refused
+// from its header, even when the file holds that many bytes: a 3 GB sparse
+// file (truncate -s) whose second record claims 3 GB of data. The reader
+// used to allocate and read all of it (then fail its CRC).
+TEST(TfRecord, ARecordOverTheLimitIsRefusedBeforeItsDataIsRead) {
+  TempDir dir;
+  const std::string path = dir.file("huge.tfrecord");
+  std::string bytes = encode_tfrecord("first");
+  const std::uint64_t huge = std::uint64_t{3} << 30;
+  std::string header(12, '\0');
+  for (int i = 0; i < 8; ++i) header[static_cast<std::size_t>(i)] = static_cast<char>(huge >> (8 * i));
+  const std::uint32_t crc = mask_crc32c(crc32c(header.data(), 8));
+  for (int i = 0; i < 4; ++i) header[static_cast<std::size_t>(8 + i)] = static_cast<char>(crc >> (8 * i));
+  const std::uint64_t offset = bytes.size();
+  spit(path, bytes + header);
+  fs::resize_file(path, offset + 12 + huge + 4);  // sparse: no disk, no data
+  ASSERT_EQ(fs::file_size(path), offset + 12 + huge + 4);
+
+  TfRecordReader reader(path);
+  TfRecordLocation loc;
+  std::string data;
+  ASSERT_TRUE(reader.next(&data, &loc));
+  EXPECT_EQ(data, "first");
+  const std::string msg = error_of([&] { reader.next(&data, &loc); });
+  EXPECT_NE(msg.find(path + ": record 1 (byte offset " + std::to_string(offset) + ")"), std::string::npos) << msg;
+  EXPECT_NE(msg.find(std::to_string(huge) + " data bytes, more than the " + std::to_string(kMaxTfRecordBytes)),
+            std::string::npos)
+      << msg;
+  EXPECT_LT(data.capacity(), std::size_t{1} << 20);  // nothing was allocated for it
+  // Random access by a location from elsewhere is refused the same way.
+  TfRecordLocation forged{1, offset, huge};
+  const std::string again = error_of([&] { TfRecordReader(path).read(forged, &data); });
+  EXPECT_NE(again.find("more than the"), std::string::npos) << again;
+}
+
 TEST(TfRecord, MissingFileIsADatasetError) {
   const std::string msg = error_of([] { TfRecordReader("/nonexistent/x.tfrecord"); });
   EXPECT_NE(msg.find("/nonexistent/x.tfrecord"), std::string::npos);
