@@ -171,6 +171,15 @@ std::string plan_text(const v1::Experiment& e) {
   return out;
 }
 
+// "targetmix g1 failed (from step 40): worker w-3 ... lost", one line per attempt.
+std::string attempt_line(const v1::AttemptSummary& a) {
+  std::string out = std::string(server::stage_name(a.stage())) + " g" + std::to_string(a.generation()) + " " +
+                    attempt_text(a.status());
+  if (a.start_step() > 0) out += " (from step " + std::to_string(a.start_step()) + ")";
+  if (!a.error().empty()) out += ": " + a.error();
+  return out;
+}
+
 // ------------------------------------------------------------ commands
 
 struct SubmitOptions {
@@ -191,6 +200,7 @@ int run_submit(const SubmitOptions& o) {
   text << in.rdbuf();
   v1::SubmitExperimentRequest request;
   request.set_config_yaml(text.str());
+  request.set_config_path(o.config_path);
   for (const auto& s : o.overrides) request.add_overrides(s);
   request.set_name(o.name);
   request.set_idempotency_key(o.idempotency_key);
@@ -270,7 +280,11 @@ int run_status(const IdOptions& o) {
   std::cout << "  owner      " << (e.owner().empty() ? "-" : e.owner()) << "\n";
   std::cout << "  plan       " << plan_text(e) << "\n";
   if (e.has_progress()) std::cout << "  progress   " << progress_line(e.progress(), true) << "\n";
+  if (!e.waiting_reason().empty()) std::cout << "  waiting    " << e.waiting_reason() << "\n";
   if (!e.error().empty()) std::cout << "  error      " << e.error() << "\n";
+  for (int i = 0; i < e.attempts_size(); ++i) {
+    std::cout << (i == 0 ? "  attempts   " : "             ") << attempt_line(e.attempts(i)) << "\n";
+  }
   if (e.overrides_size() > 0) {
     std::string all;
     for (const auto& s : e.overrides()) all += (all.empty() ? "" : ", ") + s;
@@ -297,6 +311,14 @@ int run_watch(CoordinatorClient& client, const std::string& id, bool json) {
       std::cout << e.id() << "  " << e.name() << "  " << server::state_name(e.state()) << "  (stage "
                 << server::stage_name(e.current_stage()) << ", g" << e.generation() << " "
                 << attempt_text(e.attempt_status()) << ")" << std::endl;
+      // Every attempt that ended badly so far, then why the current one waits.
+      for (const auto& a : e.attempts()) {
+        if (a.status() == v1::ATTEMPT_STATUS_FAILED || a.status() == v1::ATTEMPT_STATUS_CANCELLED) {
+          std::cout << "   " << attempt_line(a) << std::endl;
+        }
+      }
+      if (!e.error().empty() && server::is_final(e.state())) std::cout << "   error: " << e.error() << std::endl;
+      if (!e.waiting_reason().empty()) std::cout << "   " << e.waiting_reason() << std::endl;
       if (e.has_progress() && !server::is_final(e.state())) {
         std::cout << progress_line(e.progress(), true) << std::endl;
       }
@@ -337,6 +359,18 @@ int run_cancel(const IdOptions& o) {
     std::cout << to_json(e) << "\n";
   } else {
     std::cout << e.id() << "  " << server::state_name(e.state()) << "\n";
+  }
+  return 0;
+}
+
+int run_resume(const IdOptions& o) {
+  auto client = connect(o.common);
+  const auto e = client->resume(o.id, o.reason);
+  if (o.common.json) {
+    std::cout << to_json(e) << "\n";
+  } else {
+    std::cout << e.id() << "  " << server::state_name(e.state()) << "  (stage " << server::stage_name(e.current_stage())
+              << ", attempt g" << e.generation() << " " << attempt_text(e.attempt_status()) << ")\n";
   }
   return 0;
 }
@@ -532,6 +566,15 @@ void add_control_commands(CLI::App& app, int& exit_code) {
     cmd->add_option("--reason", o->reason, "Kept as the experiment's error");
     add_common(cmd, o->common);
     cmd->callback([o, &exit_code] { exit_code = guarded("cancel", [&] { return run_cancel(*o); }); });
+  }
+  {
+    auto o = std::make_shared<IdOptions>();
+    auto* cmd = app.add_subcommand(
+        "resume", "Continue a FAILED or CANCELLED experiment from its stage's newest valid checkpoint");
+    cmd->add_option("id", o->id, "Experiment id")->required();
+    cmd->add_option("--reason", o->reason, "Recorded with the resume");
+    add_common(cmd, o->common);
+    cmd->callback([o, &exit_code] { exit_code = guarded("resume", [&] { return run_resume(*o); }); });
   }
   {
     auto o = std::make_shared<IdOptions>();

@@ -1,5 +1,5 @@
 // The control plane on the command line: `toda coordinator` runs the
-// coordinator; `toda submit | list | status | watch | cancel | results |
+// coordinator; `toda submit | list | status | watch | cancel | resume | results |
 // workers` talk to one. Every control command takes `--coordinator ADDR`
 // (default $TODA_COORDINATOR, else 127.0.0.1:50051) and `--json`, prints
 // results on stdout and logs on stderr, and exits with:

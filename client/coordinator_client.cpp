@@ -77,6 +77,15 @@ v1::Experiment CoordinatorClient::cancel(const std::string& id, const std::strin
   return response;
 }
 
+v1::Experiment CoordinatorClient::resume(const std::string& id, const std::string& reason) {
+  v1::ResumeExperimentRequest request;
+  request.set_id(id);
+  request.set_reason(reason);
+  v1::Experiment response;
+  check(experiments_->ResumeExperiment(context().get(), request, &response));
+  return response;
+}
+
 v1::GetResultsResponse CoordinatorClient::results(const std::string& id) {
   v1::GetResultsRequest request;
   request.set_id(id);

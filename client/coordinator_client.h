@@ -56,6 +56,7 @@ class CoordinatorClient {
   v1::Experiment get(const std::string& id);
   v1::ListExperimentsResponse list(const v1::ListExperimentsRequest& request);
   v1::Experiment cancel(const std::string& id, const std::string& reason);
+  v1::Experiment resume(const std::string& id, const std::string& reason);
   v1::GetResultsResponse results(const std::string& id);
   v1::ListWorkersResponse workers(bool include_lost);
   // Calls `on_event` for every event of the watch stream until it ends

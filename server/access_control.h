@@ -9,7 +9,7 @@
 //
 // The rules the services apply with the helpers below:
 //   admin   everything
-//   user    SubmitExperiment; Get/Watch/Cancel/GetResults of experiments it
+//   user    SubmitExperiment; Get/Watch/Cancel/Resume/GetResults of experiments it
 //           owns; ListExperiments shows only those; ListWorkers
 //   worker  the Workers service only
 // A refusal is PERMISSION_DENIED naming the caller and the action; a caller

@@ -553,10 +553,19 @@ v1::SubmitExperimentResponse Coordinator::submit(const v1::SubmitExperimentReque
   if (!request.name().empty()) require_text("name", request.name(), 200);
   if (!request.idempotency_key().empty()) require_text("idempotency key", request.idempotency_key(), 128);
   const std::vector<std::string> overrides(request.overrides().begin(), request.overrides().end());
+  if (!request.config_path().empty()) require_text("config_path", request.config_path(), 4096);
   ExperimentConfig config;
   try {
     config = parse_experiment_config(request.config_yaml(), overrides);
+    // Paths first: the schema check below reads the bases a config names.
     check_config_paths(config.effective_yaml, options_.paths);
+    if (options_.check_stage_config) {
+      ConfigCheck check;
+      check.stage_schema = true;
+      check.config_root = options_.paths.config_root;
+      if (!request.config_path().empty()) check.document_name = request.config_path();
+      parse_experiment_config(request.config_yaml(), overrides, check);
+    }
   } catch (const ConfigError& e) {
     fail(StatusCode::INVALID_ARGUMENT, e.what());
   }
@@ -626,7 +635,73 @@ v1::SubmitExperimentResponse Coordinator::submit(const v1::SubmitExperimentReque
 
 v1::Experiment Coordinator::get(const std::string& id) {
   std::lock_guard<std::mutex> lock(mu_);
-  return experiment_locked(id).experiment;
+  return described_locked(experiment_locked(id));
+}
+
+v1::Experiment Coordinator::described_locked(const ExperimentRow& row) {
+  v1::Experiment e = row.experiment;
+  for (const auto& a : store_.attempts(e.id())) {
+    auto* out = e.add_attempts();
+    out->set_stage(a.stage);
+    out->set_generation(a.generation);
+    out->set_status(a.status);
+    out->set_error(a.error);
+    out->set_start_step(a.start_step);
+    out->set_created_unix_ms(a.created_unix_ms);
+    out->set_started_unix_ms(a.started_unix_ms);
+    out->set_ended_unix_ms(a.ended_unix_ms);
+  }
+  e.set_waiting_reason(waiting_reason_locked(row));
+  return e;
+}
+
+std::string Coordinator::waiting_reason_locked(const ExperimentRow& row) {
+  const auto& e = row.experiment;
+  if (is_final(e.state()) || e.attempt_status() != v1::ATTEMPT_STATUS_PENDING) return "";
+  StageRequirement need;
+  try {
+    need = requirement_of(e, e.current_stage());
+  } catch (const CoordinatorError&) {
+    return "";
+  }
+  int trainers = 0, idle_trainers = 0, augmenters = 0, idle_augmenters = 0;
+  for (const auto& w : store_.workers()) {
+    if (w.worker.state() == v1::WORKER_STATE_LOST) continue;
+    const bool idle = w.worker.state() == v1::WORKER_STATE_IDLE;
+    if (w.worker.role() == v1::WORKER_ROLE_TRAINER && w.worker.resources().gpus() >= need.gpus_per_trainer) {
+      ++trainers;
+      idle_trainers += idle ? 1 : 0;
+    } else if (w.worker.role() == v1::WORKER_ROLE_AUGMENTER) {
+      ++augmenters;
+      idle_augmenters += idle ? 1 : 0;
+    }
+  }
+  auto count = [](int n, const std::string& what) { return std::to_string(n) + " " + what + (n == 1 ? "" : "s"); };
+  std::vector<std::string> short_of;
+  if (idle_trainers < need.trainers) {
+    std::string t = count(need.trainers, "trainer");
+    if (need.gpus_per_trainer > 0) t += " with " + count(need.gpus_per_trainer, "GPU");
+    t += ", " + std::to_string(idle_trainers) + " idle";
+    if (trainers < need.trainers) t += " of " + std::to_string(trainers) + " registered";
+    short_of.push_back(t);
+  }
+  if (idle_augmenters < need.augmenters) {
+    std::string a = count(need.augmenters, "augmenter") + ", " + std::to_string(idle_augmenters) + " idle";
+    if (augmenters < need.augmenters) a += " of " + std::to_string(augmenters) + " registered";
+    short_of.push_back(a);
+  }
+  std::string why = "waiting for ";
+  if (short_of.empty()) {
+    int ahead = 0;
+    for (const auto& p : store_.pending_experiments()) {
+      if (p.seq < row.seq) ++ahead;
+    }
+    return ahead > 0 ? "waiting for workers: enough are idle, but " + count(ahead, "earlier experiment") +
+                           " waiting for workers come first"
+                     : "waiting to be scheduled (enough workers are idle)";
+  }
+  for (std::size_t i = 0; i < short_of.size(); ++i) why += (i ? "; " : "") + short_of[i];
+  return why;
 }
 
 v1::ListExperimentsResponse Coordinator::list(const v1::ListExperimentsRequest& request) {
@@ -694,6 +769,70 @@ v1::Experiment Coordinator::cancel(const v1::CancelExperimentRequest& request) {
   return e;
 }
 
+v1::Experiment Coordinator::resume(const v1::ResumeExperimentRequest& request, const std::string& by) {
+  if (request.reason().size() > 1000) fail(StatusCode::INVALID_ARGUMENT, "reason is longer than 1000 characters");
+  std::unique_lock<std::mutex> lock(mu_);
+  auto row = experiment_locked(request.id());
+  auto& e = row.experiment;
+  const auto attempts = store_.attempts(e.id());
+  const bool started =
+      std::any_of(attempts.begin(), attempts.end(), [](const AttemptRow& a) { return a.started_unix_ms > 0; });
+  const v1::Stage stage = e.current_stage();
+  const auto next = resumed_state(e.state(), started ? stage : v1::STAGE_UNSPECIFIED, plan_stages(e));
+  if (!next) {
+    fail(StatusCode::FAILED_PRECONDITION, "experiment '" + e.id() + "' is " + state_name(e.state()) +
+                                              "; only FAILED or CANCELLED experiments can be resumed");
+  }
+  std::string reason = "resumed";
+  if (!by.empty()) reason += " by " + by;
+  if (!request.reason().empty()) reason += ": " + request.reason();
+  AttemptRow next_attempt;
+  {
+    SqliteTransaction tx(store_.db());
+    // The stage gets max_attempts fresh attempts: its earlier failures no
+    // longer count (they stay in the history, with their errors).
+    int max_generation = -1;
+    for (auto a : attempts) {
+      if (a.stage != stage) continue;
+      max_generation = std::max(max_generation, a.generation);
+      if (a.status == v1::ATTEMPT_STATUS_FAILED && a.counts_toward_limit) {
+        a.counts_toward_limit = false;
+        store_.put_attempt(a);
+      }
+    }
+    next_attempt.experiment_id = e.id();
+    next_attempt.stage = stage;
+    next_attempt.generation = max_generation + 1;
+    next_attempt.status = v1::ATTEMPT_STATUS_PENDING;
+    next_attempt.created_unix_ms = now_ms();
+    store_.put_attempt(next_attempt);
+
+    const auto from = e.state();
+    e.set_state(*next);
+    e.set_generation(next_attempt.generation);
+    e.set_attempt_status(v1::ATTEMPT_STATUS_PENDING);
+    e.clear_error();
+    e.clear_progress();
+    e.set_updated_unix_ms(now_ms());
+    v1::ExperimentEvent ev;
+    ev.mutable_state_change()->set_from_state(from);
+    ev.mutable_state_change()->set_to_state(*next);
+    ev.mutable_state_change()->set_reason(reason);
+    emit_locked(e.id(), std::move(ev));
+    store_.put_experiment(row);
+    emit_attempt_locked(next_attempt, reason + "; waiting for workers (resumes from the newest valid checkpoint)");
+    tx.commit();
+    spdlog::info("coordinator: experiment {} {} -> {} ({}), stage {} g{}", e.id(), state_name(from),
+                 state_name(*next), reason, stage_name(stage), next_attempt.generation);
+  }
+  schedule_locked();
+  publish_gauges_locked();
+  auto out = described_locked(*store_.experiment(e.id()));
+  lock.unlock();
+  changed_.notify_all();
+  return out;
+}
+
 v1::GetResultsResponse Coordinator::results(const std::string& id) {
   std::lock_guard<std::mutex> lock(mu_);
   const auto row = experiment_locked(id);
@@ -715,7 +854,7 @@ void Coordinator::watch(const std::string& id, const std::function<bool(const v1
   snapshot.set_sequence(last);
   snapshot.set_time_unix_ms(now_ms());
   snapshot.set_experiment_id(id);
-  *snapshot.mutable_snapshot() = row.experiment;
+  *snapshot.mutable_snapshot() = described_locked(row);
   lock.unlock();
   if (!sink(snapshot) || is_final(row.experiment.state())) return;
 

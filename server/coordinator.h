@@ -8,7 +8,15 @@
 //   throws; each change is one SQLite transaction (state, attempts,
 //   assignments, events), so a failed call leaves the store as it was.
 // - Every experiment state change goes through next_state
-//   (experiment_state.h) and is logged as an event.
+//   (experiment_state.h; a resume through resumed_state) and is logged as an
+//   event.
+// - A submission is validated in full before it is stored (the stage
+//   logic's schema too, check_stage_config), so nothing bad is queued.
+// - Every attempt keeps its failure reason; GetExperiment returns them all,
+//   and while the current attempt waits for workers, why.
+// - resume() puts a FAILED or CANCELLED experiment back in the stage it
+//   stopped in, at generation + 1 with fresh attempts; that attempt
+//   resumes from the stage's newest verified checkpoint like any retry.
 // - A stage attempt is handed to all of its workers at once (scheduler.h).
 //   When one of them fails, is lost (no heartbeat for missed_heartbeats
 //   intervals) or re-registers, the attempt fails, its other workers are told
@@ -69,8 +77,12 @@ struct CoordinatorOptions {
   // host is not this machine (see RegisterWorkerRequest.store_port).
   int fallback_store_port = 29500;
   // Where a config's paths may point (config_paths.h); unconfined without
-  // data roots.
+  // data roots. paths.config_root also lets the submission check read bases
+  // and see the files a config names (experiment_config.h, ConfigCheck).
   PathRoots paths;
+  // Check every submission against the stage logic's schema
+  // (augment/experiment_schema.h) before it is queued.
+  bool check_stage_config = true;
   SchedulerOptions scheduler;
 };
 
@@ -91,6 +103,9 @@ class Coordinator {
   v1::Experiment get(const std::string& id);
   v1::ListExperimentsResponse list(const v1::ListExperimentsRequest& request);
   v1::Experiment cancel(const v1::CancelExperimentRequest& request);
+  // Continues a FAILED or CANCELLED experiment (experiments.proto,
+  // ResumeExperiment); `by` names the caller in the state change.
+  v1::Experiment resume(const v1::ResumeExperimentRequest& request, const std::string& by = "");
   v1::GetResultsResponse results(const std::string& id);
   // Calls `sink` with the snapshot, then with each event as it is logged,
   // until the experiment is final (after that event), `sink` returns false,
@@ -134,6 +149,10 @@ class Coordinator {
 
   // Everything below requires mu_.
   ExperimentRow experiment_locked(const std::string& id);
+  // The experiment as GetExperiment answers it: its attempts, and while its
+  // attempt waits for workers, why.
+  v1::Experiment described_locked(const ExperimentRow& row);
+  std::string waiting_reason_locked(const ExperimentRow& row);
   WorkerRow leased_worker_locked(const std::string& worker_id, std::int64_t generation);
   AssignmentRow owned_assignment_locked(const WorkerRow& worker, const std::string& assignment_id);
   void renew_lease_locked(const std::string& worker_id);

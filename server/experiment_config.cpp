@@ -5,7 +5,10 @@
 #include <algorithm>
 #include <cctype>
 #include <set>
+#include <stdexcept>
 
+#include "augment/data/dataset.h"
+#include "augment/experiment_schema.h"
 #include "server/experiment_state.h"
 
 namespace toda::server {
@@ -58,8 +61,25 @@ bool is_index(const std::string& s) {
          std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isdigit(c) != 0; });
 }
 
+// A copy of `node` whose scalars have no position (an override's value is
+// not on any line of the file).
+YAML::Node without_position(const YAML::Node& node) {
+  if (node.IsScalar()) return YAML::Node(node.Scalar());
+  if (node.IsSequence()) {
+    YAML::Node out(YAML::NodeType::Sequence);
+    for (const auto& item : node) out.push_back(without_position(item));
+    return out;
+  }
+  if (node.IsMap()) {
+    YAML::Node out(YAML::NodeType::Map);
+    for (const auto& kv : node) out[kv.first.Scalar()] = without_position(kv.second);
+    return out;
+  }
+  return node;
+}
+
 // Sets root[key path] = value, creating maps on the way.
-void apply_override(YAML::Node& root, const std::string& override_text) {
+void apply_override(YAML::Node& root, const std::string& override_text, bool without_marks = false) {
   const auto eq = override_text.find('=');
   if (eq == std::string::npos) {
     throw ConfigError(override_text, "override '" + override_text + "' is not key=value");
@@ -88,6 +108,7 @@ void apply_override(YAML::Node& root, const std::string& override_text) {
     throw ConfigError(key, "value '" + text + "' is not YAML: " + e.msg);
   }
   if (value.IsNull() && text.find_first_not_of(" \t") == std::string::npos) value = YAML::Node("");
+  if (without_marks) value = without_position(value);
 
   YAML::Node current = root;
   std::string walked;
@@ -154,9 +175,59 @@ StageRequirement read_stage_entry(const YAML::Node& entry, const std::string& ke
 ConfigError::ConfigError(std::string key, const std::string& message)
     : std::invalid_argument("config key '" + key + "': " + message), key_(std::move(key)) {}
 
+ConfigError::ConfigError(Verbatim, std::string key, const std::string& message)
+    : std::invalid_argument(message), key_(std::move(key)) {}
+
+ConfigError ConfigError::verbatim(std::string key, const std::string& message) {
+  return ConfigError(Verbatim{}, std::move(key), message);
+}
+
 namespace {
 
-ExperimentConfig parse_checked(const std::string& yaml_text, const std::vector<std::string>& overrides) {
+// The dotted key a schema error names ("file:12: 'stage1.epochs': ..."), or
+// "config".
+std::string key_of_schema_error(const std::string& message) {
+  const auto open = message.find(": '");
+  if (open == std::string::npos) return "config";
+  const auto close = message.find('\'', open + 3);
+  if (close == std::string::npos) return "config";
+  return message.substr(open + 3, close - open - 3);
+}
+
+// The stage logic's schema (augment/experiment_schema.h) on the document
+// with the overrides applied: every key and value, and with a config root
+// the merged bases, the required keys and the files it reads. The text is
+// parsed afresh (the check merges bases into it) and override values carry
+// no line of the file: an error about one names the override instead.
+void check_stage_schema(const std::string& yaml_text, const std::vector<std::string>& overrides,
+                        const ConfigCheck& check) {
+  toda::augment::ExperimentSchemaOptions options;
+  options.base_dir = check.config_root;
+  options.complete = !check.config_root.empty();
+  options.check_files = options.complete;
+  const std::string& where = check.document_name;
+  try {
+    YAML::Node doc = YAML::Load(yaml_text);
+    for (const auto& o : overrides) apply_override(doc, o, /*without_marks=*/true);
+    if (options.complete) doc = toda::augment::merge_experiment_document(doc, where, check.config_root);
+    toda::augment::read_experiment_schema(doc, where, options);
+  } catch (const toda::data::DatasetError& e) {
+    const std::string key = key_of_schema_error(e.what());
+    std::string message = e.what();
+    for (auto it = overrides.rbegin(); it != overrides.rend(); ++it) {
+      if (it->rfind(key + "=", 0) == 0) {
+        message += " (set by the override '" + *it + "')";
+        break;
+      }
+    }
+    throw ConfigError::verbatim(key, message);
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError::verbatim("base", e.what());
+  }
+}
+
+ExperimentConfig parse_checked(const std::string& yaml_text, const std::vector<std::string>& overrides,
+                               const ConfigCheck& check) {
   if (yaml_text.find_first_not_of(" \t\r\n") == std::string::npos) {
     throw ConfigError("config", "the config is empty");
   }
@@ -214,6 +285,7 @@ ExperimentConfig parse_checked(const std::string& yaml_text, const std::vector<s
   } catch (const std::invalid_argument& e) {
     throw ConfigError("stages", e.what());
   }
+  if (check.stage_schema) check_stage_schema(yaml_text, overrides, check);
 
   if (overrides.empty()) {
     config.effective_yaml = yaml_text;
@@ -228,9 +300,9 @@ ExperimentConfig parse_checked(const std::string& yaml_text, const std::vector<s
 }  // namespace
 
 ExperimentConfig parse_experiment_config(const std::string& yaml_text,
-                                         const std::vector<std::string>& overrides) {
+                                         const std::vector<std::string>& overrides, const ConfigCheck& check) {
   try {
-    return parse_checked(yaml_text, overrides);
+    return parse_checked(yaml_text, overrides, check);
   } catch (const YAML::Exception& e) {
     // Any yaml-cpp surprise is still the config's fault, never a crash.
     throw ConfigError("config", "YAML error" + mark_text(e.mark) + ": " + e.msg);

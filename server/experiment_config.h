@@ -18,7 +18,10 @@
 // Guarantees: a config that parses here has a valid stage order (see
 // validate_stage_order) and in-range worker counts; anything else throws
 // ConfigError naming the key, so a bad submission is refused before anything
-// is stored.
+// is stored. With ConfigCheck::stage_schema the rest of the document passes
+// the stage logic's own validation too (augment/experiment_schema.h, the
+// one the workers and `toda run` apply): every key and value, and with a
+// config root the bases, the required keys and the files it reads.
 #pragma once
 
 #include <cstdint>
@@ -35,10 +38,30 @@ namespace toda::server {
 class ConfigError : public std::invalid_argument {
  public:
   ConfigError(std::string key, const std::string& message);
+  // A message that names the key itself (the stage schema's "file:line:
+  // 'key': ..."); what() is `message` as given.
+  static ConfigError verbatim(std::string key, const std::string& message);
   const std::string& key() const { return key_; }
 
  private:
+  struct Verbatim {};
+  ConfigError(Verbatim, std::string key, const std::string& message);
   std::string key_;
+};
+
+// What parse_experiment_config checks beyond the coordinator's own keys.
+struct ConfigCheck {
+  // The stage logic's schema (augment/experiment_schema.h) on the document
+  // with the overrides applied.
+  bool stage_schema = false;
+  // The workers' --config-root. Given: `base:` files are read and merged
+  // from it, every required key must be present and the files the config
+  // reads (model, pipelines, dataset roots and split files) must exist.
+  // Empty: the keys present are checked (unknown keys, types, ranges), but
+  // not what a base the coordinator cannot read may supply.
+  std::string config_root;
+  // Names the submitted document in errors (the client's file path).
+  std::string document_name = "the submitted config";
 };
 
 struct StageRequirement {
@@ -62,7 +85,8 @@ struct ExperimentConfig {
 // ("stages.1=advmix"). With no overrides the effective YAML is the submitted
 // text byte for byte; otherwise it is the re-emitted document.
 ExperimentConfig parse_experiment_config(const std::string& yaml_text,
-                                         const std::vector<std::string>& overrides);
+                                         const std::vector<std::string>& overrides,
+                                         const ConfigCheck& check = {});
 
 v1::StagePlan to_proto(const StageRequirement& requirement);
 StageRequirement from_proto(const v1::StagePlan& plan);

@@ -30,6 +30,7 @@ const char* trigger_name(Trigger trigger) {
     case Trigger::kStageRetried: return "stage-retried";
     case Trigger::kStageFailed: return "stage-failed";
     case Trigger::kCancel: return "cancel";
+    case Trigger::kResume: return "resume";
   }
   return "unknown";
 }
@@ -154,8 +155,18 @@ std::optional<v1::ExperimentState> next_state(v1::ExperimentState from, Trigger 
       return from;
     case Trigger::kStageFailed: return v1::EXPERIMENT_STATE_FAILED;
     case Trigger::kCancel: return v1::EXPERIMENT_STATE_CANCELLED;
+    case Trigger::kResume: return std::nullopt;  // from a final state only: resumed_state
   }
   return std::nullopt;
+}
+
+std::optional<v1::ExperimentState> resumed_state(v1::ExperimentState from, v1::Stage stage,
+                                                 const std::vector<v1::Stage>& stages) {
+  validate_stage_order(stages);
+  if (from != v1::EXPERIMENT_STATE_FAILED && from != v1::EXPERIMENT_STATE_CANCELLED) return std::nullopt;
+  if (stage == v1::STAGE_UNSPECIFIED) return v1::EXPERIMENT_STATE_QUEUED;
+  if (std::find(stages.begin(), stages.end(), stage) == stages.end()) return std::nullopt;
+  return state_of_stage(stage);
 }
 
 }  // namespace toda::server

@@ -25,6 +25,7 @@ enum class Trigger {
   kStageRetried,    // the current stage's attempt failed and a new one is queued
   kStageFailed,     // the experiment failed for good (attempts exhausted, bad config)
   kCancel,          // a CancelExperiment call
+  kResume,          // a ResumeExperiment call (see resumed_state)
 };
 
 const char* trigger_name(Trigger trigger);
@@ -65,5 +66,13 @@ void validate_stage_order(const std::vector<v1::Stage>& stages);
 // for every trigger.
 std::optional<v1::ExperimentState> next_state(v1::ExperimentState from, Trigger trigger,
                                               const std::vector<v1::Stage>& stages);
+
+// The state a FAILED or CANCELLED experiment resumes in, when it stopped in
+// `stage` (STAGE_UNSPECIFIED: before its first stage was scheduled): that
+// stage's state, or QUEUED. std::nullopt when `from` is not FAILED or
+// CANCELLED, or `stage` is not in the plan (next_state answers kResume
+// with std::nullopt: it needs the stage).
+std::optional<v1::ExperimentState> resumed_state(v1::ExperimentState from, v1::Stage stage,
+                                                 const std::vector<v1::Stage>& stages);
 
 }  // namespace toda::server

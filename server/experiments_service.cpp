@@ -73,6 +73,24 @@ grpc::Status ExperimentsService::CancelExperiment(grpc::ServerContext* context,
   });
 }
 
+grpc::Status ExperimentsService::ResumeExperiment(grpc::ServerContext* context,
+                                                  const v1::ResumeExperimentRequest* request,
+                                                  v1::Experiment* response) {
+  return handle_rpc(metrics_, "ResumeExperiment", [&] {
+    const Principal caller = experiment_caller(*context, "resume experiments");
+    try {
+      require_access(caller, coordinator_.get(request->id()), "resume");
+      *response = coordinator_.resume(*request, caller.name);
+    } catch (const std::exception& e) {
+      spdlog::info("audit: resume of {} by {} from {} refused: {}", request->id(), describe(caller), context->peer(),
+                   e.what());
+      throw;
+    }
+    spdlog::info("audit: resume of {} by {} from {}{}", request->id(), describe(caller), context->peer(),
+                 request->reason().empty() ? "" : ": " + request->reason());
+  });
+}
+
 grpc::Status ExperimentsService::WatchExperiment(grpc::ServerContext* context,
                                                  const v1::WatchExperimentRequest* request,
                                                  grpc::ServerWriter<v1::ExperimentEvent>* writer) {

@@ -2,7 +2,8 @@
 // (access_control.h), checks what that caller may do, and forwards to the
 // Coordinator (which validates the request) through handle_rpc, so status
 // codes and metrics are uniform (see experiments.proto for what each call
-// guarantees). Submissions and cancellations leave an audit line in the log.
+// guarantees). Submissions, cancellations and resumptions leave an audit line
+// in the log.
 #pragma once
 
 #include "proto/open_stream_limit.h"
@@ -33,6 +34,8 @@ class ExperimentsService final : public v1::Experiments::Service {
                                grpc::ServerWriter<v1::ExperimentEvent>* writer) override;
   grpc::Status GetResults(grpc::ServerContext* context, const v1::GetResultsRequest* request,
                           v1::GetResultsResponse* response) override;
+  grpc::Status ResumeExperiment(grpc::ServerContext* context, const v1::ResumeExperimentRequest* request,
+                                v1::Experiment* response) override;
 
  private:
   // The caller, who must be a user or an admin.

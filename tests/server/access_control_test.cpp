@@ -44,6 +44,9 @@ class AccessControlTest : public ::testing::Test {
     options.coordinator.paths.data_roots = {dir_.path + "/data"};
     options.coordinator.paths.config_root = dir_.path + "/configs";
     options.coordinator.paths.artifact_root = dir_.path + "/artifacts";
+    // The configs here name paths only (and no files behind them): the stage
+    // schema's check has its own tests (experiments_service_test.cpp).
+    options.coordinator.check_stage_config = false;
     server_.reset();
     server_ = std::make_unique<CoordinatorServer>(options);
   }
@@ -185,6 +188,34 @@ TEST_F(AccessControlTest, AForeignCancelIsRefusedAndChangesNothing) {
   EXPECT_TRUE(cancel("alice-token", id).ok());
   const std::string second = submit_ok("bob-token");
   EXPECT_TRUE(cancel("admin-token", second).ok());  // an admin may cancel anyone's
+}
+
+// ResumeExperiment is the owner's (or an admin's): a foreign user is refused
+// and the experiment stays as it was.
+TEST_F(AccessControlTest, AForeignResumeIsRefusedAndChangesNothing) {
+  const std::string id = submit_ok("alice-token");
+  ASSERT_TRUE(cancel("alice-token", id).ok());
+  auto resume = [&](const std::string& token) {
+    v1::ResumeExperimentRequest request;
+    request.set_id(id);
+    v1::Experiment e;
+    grpc::ClientContext context;
+    return experiments(token)->ResumeExperiment(with_deadline(context), request, &e);
+  };
+  const auto refused = resume("bob-token");
+  EXPECT_EQ(refused.error_code(), grpc::StatusCode::PERMISSION_DENIED);
+  EXPECT_NE(refused.error_message().find("bob"), std::string::npos) << refused.error_message();
+  EXPECT_EQ(resume("worker-token").error_code(), grpc::StatusCode::PERMISSION_DENIED);
+  v1::Experiment e;
+  ASSERT_TRUE(get("alice-token", id, &e).ok());
+  EXPECT_EQ(e.state(), v1::EXPERIMENT_STATE_CANCELLED);
+  EXPECT_EQ(e.attempts_size(), 1);
+
+  ASSERT_TRUE(resume("alice-token").ok());
+  ASSERT_TRUE(get("alice-token", id, &e).ok());
+  EXPECT_EQ(e.state(), v1::EXPERIMENT_STATE_QUEUED);
+  ASSERT_TRUE(cancel("alice-token", id).ok());
+  EXPECT_TRUE(resume("admin-token").ok());  // an admin may resume anyone's
 }
 
 TEST_F(AccessControlTest, EachRoleIsAllowedItsServiceAndRefusedTheOther) {

@@ -1,4 +1,4 @@
-// The control CLI (`toda submit | list | status | watch | cancel | results |
+// The control CLI (`toda submit | list | status | watch | cancel | resume | results |
 // workers`) run in-process against a coordinator on loopback.
 #include "client/control_commands.h"
 
@@ -199,6 +199,53 @@ TEST_F(ControlCommandsTest, WatchFollowsAStageAndResultsPrintTheTable) {
   EXPECT_EQ(run.code, 0);
   EXPECT_EQ(nlohmann::json::parse(run.out.substr(0, run.out.find('\n')))["snapshot"]["state"],
             "EXPERIMENT_STATE_SUCCEEDED");
+}
+
+// `toda status` and `toda watch` show every attempt's failure and why a
+// queued experiment waits; `toda resume` continues a FAILED one; `toda
+// submit` names the file, line and key of a config the workers would refuse.
+TEST_F(ControlCommandsTest, ResumeStatusAndWatchShowEveryAttemptAndWhyItWaits) {
+  std::ofstream(dir_.path + "/typo.yaml") << "name: typo\nstage_1: {epochs: 2}\n";
+  auto run = ctl({"submit", dir_.path + "/typo.yaml"});
+  EXPECT_EQ(run.code, 1);
+  EXPECT_NE(run.err.find(dir_.path + "/typo.yaml:2: 'stage_1': unknown key"), std::string::npos) << run.err;
+
+  run = ctl({"submit", config_, "--set", "service.max_attempts=1"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  run = ctl({"status", "exp-000001"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_NE(run.out.find("waiting    waiting for 1 trainer, 0 idle of 0 registered"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("attempts   evaluate g0 pending"), std::string::npos) << run.out;
+
+  FakeWorker trainer(address_, v1::WORKER_ROLE_TRAINER);
+  ASSERT_TRUE(trainer.register_worker().ok());
+  trainer.start_heartbeats();
+  auto a = trainer.take_assignment();
+  v1::CompleteAssignmentResponse done;
+  ASSERT_TRUE(trainer.complete(a.assignment_id(), false, &done, {}, {}, true, "the disk is on fire").ok());
+  run = ctl({"status", "exp-000001"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_NE(run.out.find("FAILED"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("attempts   evaluate g0 failed: worker " + trainer.id() +
+                         " (trainer rank 0) failed: the disk is on fire"),
+            std::string::npos)
+      << run.out;
+  run = ctl({"watch", "exp-000001"});
+  EXPECT_EQ(run.code, 1);
+  EXPECT_NE(run.out.find("   evaluate g0 failed: worker"), std::string::npos) << run.out;
+
+  run = ctl({"resume", "exp-000001", "--reason", "new disk"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_EQ(run.out.find("exp-000001  EVALUATE  (stage evaluate, attempt g1"), 0u) << run.out;
+  a = trainer.take_assignment();
+  EXPECT_EQ(a.generation(), 1);
+  ASSERT_TRUE(trainer.complete(a.assignment_id(), true, &done).ok());
+  run = ctl({"status", "exp-000001"});
+  EXPECT_NE(run.out.find("SUCCEEDED"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("the disk is on fire\n             evaluate g1 succeeded"), std::string::npos) << run.out;
+  run = ctl({"resume", "exp-000001"});
+  EXPECT_EQ(run.code, 1);
+  EXPECT_NE(run.err.find("FAILED_PRECONDITION"), std::string::npos) << run.err;
 }
 
 TEST_F(ControlCommandsTest, ResultsProfilePrintsWhereEachStageSpentItsTime) {

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <fstream>
 #include <thread>
 
 #include "server/experiment_state.h"
@@ -17,9 +19,10 @@ using namespace testing_support;
 class ExperimentsServiceTest : public ::testing::Test {
  protected:
   void SetUp() override { start(); }
-  void start(const std::string& listen = "127.0.0.1:0") {
+  void start(const std::string& listen = "127.0.0.1:0", const std::string& config_root = "") {
     auto options = loopback_options(dir_);
     options.listen = listen;
+    options.coordinator.paths.config_root = config_root;
     server_ = std::make_unique<CoordinatorServer>(options);
     stub_ = v1::Experiments::NewStub(rpc::make_channel(server_->target()));
   }
@@ -260,6 +263,132 @@ TEST_F(ExperimentsServiceTest, ExperimentsSurviveARestart) {
   // The idempotency key and the id sequence carry over.
   EXPECT_FALSE(submit(*stub_, "seed: 2\n", {}, nullptr, "key-b").created());
   EXPECT_EQ(submit(*stub_, "seed: 3\n").experiment().id(), "exp-000003");
+}
+
+// A workers' config folder with what a TODA experiment reads: a base
+// config, the model, the stage-1 pipeline and the datasets (only their
+// existence matters to the submission check).
+std::string write_config_root(const std::string& dir) {
+  namespace fs = std::filesystem;
+  const std::string root = dir + "/configs";
+  for (const char* sub : {"models", "augment", "data/source", "data/target/splits"}) fs::create_directories(root + "/" + sub);
+  std::ofstream(root + "/models/tiny.yaml") << "name: tiny\n";
+  std::ofstream(root + "/augment/s1.yaml") << "ops: []\n";
+  std::ofstream(root + "/data/target/splits/train.txt") << "scene-0001\n";
+  std::ofstream(root + "/data/target/splits/val.txt") << "scene-0002\n";
+  std::ofstream(root + "/_base.yaml") << "model: models/tiny.yaml\n"
+                                         "labels: {fraction: 0.1}\n"
+                                         "stage1: {variant: mix, pipeline: augment/s1.yaml, epochs: 1}\n"
+                                         "output_dir: runs/exp\n";
+  return root;
+}
+
+constexpr const char* kGoodExperiment =
+    "name: good\n"                                                                          // 1
+    "base: _base.yaml\n"                                                                    // 2
+    "stages: [targetmix, evaluate]\n"                                                       // 3
+    "service: {trainers: 1, augmenters: 1}\n"                                               // 4
+    "data:\n"                                                                               // 5
+    "  source: {format: waymo, root: data/source, split: train}\n"                          // 6
+    "  target_train: {format: nuscenes, root: data/target, split: splits/train.txt}\n"      // 7
+    "  target_val: {format: nuscenes, root: data/target, split: splits/val.txt}\n"          // 8
+    "stage1:\n"                                                                             // 9
+    "  epochs: 2\n";                                                                        // 10
+
+v1::SubmitExperimentRequest submission(const std::string& yaml, const std::vector<std::string>& overrides = {}) {
+  v1::SubmitExperimentRequest request;
+  request.set_config_yaml(yaml);
+  request.set_config_path("configs/experiments/mine.yaml");
+  for (const auto& o : overrides) request.add_overrides(o);
+  return request;
+}
+
+std::string replaced(std::string text, const std::string& from, const std::string& to) {
+  const auto at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  if (at != std::string::npos) text.replace(at, from.size(), to);
+  return text;
+}
+
+// The coordinator runs the workers' own validation of the whole config
+// before anything is queued: an unknown key, a value out of range or of the
+// wrong type, a dataset that is not there are refused with INVALID_ARGUMENT
+// naming the file, the line and the key. (The coordinator read only
+// `stages:` and `service:` before and queued all of these.)
+TEST_F(ExperimentsServiceTest, SubmitRefusesWhatTheWorkersWouldRefuseNamingFileLineAndKey) {
+  const std::string config_root = write_config_root(dir_.path);
+  server_->shutdown();
+  server_.reset();
+  start("127.0.0.1:0", config_root);
+
+  auto refused = [&](const v1::SubmitExperimentRequest& request) {
+    v1::SubmitExperimentResponse response;
+    grpc::ClientContext context;
+    const auto status = stub_->SubmitExperiment(with_deadline(context), request, &response);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << status.error_message();
+    return status.error_message();
+  };
+  // A top-level typo (line 11).
+  std::string m = refused(submission(std::string(kGoodExperiment) + "checkpoint_every_step: 5\n"));
+  EXPECT_NE(m.find("configs/experiments/mine.yaml:11"), std::string::npos) << m;
+  EXPECT_NE(m.find("checkpoint_every_step"), std::string::npos) << m;
+  // A typo in a nested map.
+  m = refused(submission(replaced(kGoodExperiment, "  epochs: 2\n", "  epochs: 2\n  bach_size: 4\n")));
+  EXPECT_NE(m.find("stage1.bach_size"), std::string::npos) << m;
+  // stage1.epochs out of range, and not a number, in the file (line 10).
+  m = refused(submission(replaced(kGoodExperiment, "epochs: 2", "epochs: -1")));
+  EXPECT_NE(m.find("configs/experiments/mine.yaml:10: 'stage1.epochs'"), std::string::npos) << m;
+  m = refused(submission(replaced(kGoodExperiment, "epochs: 2", "epochs: abc")));
+  EXPECT_NE(m.find("configs/experiments/mine.yaml:10: 'stage1.epochs'"), std::string::npos) << m;
+  EXPECT_NE(m.find("abc"), std::string::npos) << m;
+  // ... and by an override, which the message names.
+  m = refused(submission(kGoodExperiment, {"stage1.epochs=-1"}));
+  EXPECT_NE(m.find("'stage1.epochs'"), std::string::npos) << m;
+  EXPECT_NE(m.find("override 'stage1.epochs=-1'"), std::string::npos) << m;
+  // A dataset that is not on the shared roots (line 7).
+  m = refused(submission(replaced(kGoodExperiment, "root: data/target, split: splits/train.txt",
+                                  "root: data/missing, split: splits/train.txt")));
+  EXPECT_NE(m.find("configs/experiments/mine.yaml:7: 'data.target_train.root'"), std::string::npos) << m;
+  EXPECT_NE(m.find(std::filesystem::path(config_root + "/data/missing").lexically_normal().string()), std::string::npos)
+      << m;
+  m = refused(submission(replaced(kGoodExperiment, "splits/val.txt", "splits/vall.txt")));
+  EXPECT_NE(m.find("'data.target_val.split'"), std::string::npos) << m;
+  // A required key the base does not supply either, and a rule between keys.
+  m = refused(submission(kGoodExperiment, {"data.source=null"}));
+  EXPECT_NE(m.find("'stage1.variant'"), std::string::npos) << m;
+  m = refused(submission(replaced(kGoodExperiment, "base: _base.yaml\n", "")));
+  EXPECT_NE(m.find("'model'"), std::string::npos) << m;
+  // A missing base.
+  m = refused(submission(replaced(kGoodExperiment, "_base.yaml", "_nope.yaml")));
+  EXPECT_NE(m.find("_nope.yaml"), std::string::npos) << m;
+  EXPECT_EQ(list().experiments_size(), 0);  // nothing was queued
+
+  // The good config (merged with its base) is queued.
+  v1::SubmitExperimentResponse response;
+  grpc::ClientContext context;
+  const auto status = stub_->SubmitExperiment(with_deadline(context), submission(kGoodExperiment), &response);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  EXPECT_EQ(response.experiment().state(), v1::EXPERIMENT_STATE_QUEUED);
+  EXPECT_EQ(list().experiments_size(), 1);
+}
+
+// Without the workers' config root the coordinator cannot read bases: it
+// still refuses unknown keys and bad values of the keys present.
+TEST_F(ExperimentsServiceTest, WithoutAConfigRootTheKeysPresentAreStillChecked) {
+  grpc::Status status;
+  submit(*stub_, std::string(kTinyConfig) + "stage_1: {epochs: 3}\n", {}, &status);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(status.error_message().find("the submitted config:4: 'stage_1'"), std::string::npos)
+      << status.error_message();
+  submit(*stub_, "base: _stage2.yaml\nstage1: {epochs: abc}\n", {}, &status);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(status.error_message().find(":2: 'stage1.epochs'"), std::string::npos) << status.error_message();
+  submit(*stub_, kTinyConfig, {"labels.fraction=2"}, &status);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(status.error_message().find("'labels.fraction'"), std::string::npos) << status.error_message();
+  EXPECT_EQ(list().experiments_size(), 0);
+  // A partial config whose base the workers hold is accepted.
+  EXPECT_TRUE(submit(*stub_, "base: _stage2.yaml\nstage1: {epochs: 3}\nservice: {trainers: 2}\n").created());
 }
 
 }  // namespace

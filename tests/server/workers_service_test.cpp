@@ -557,5 +557,120 @@ TEST_F(WorkersServiceTest, ARetrySkipsDamagedCheckpointsAndNamesThem) {
   EXPECT_NE(reasons.find("checkpoint of step 5 skipped"), std::string::npos) << reasons;
 }
 
+grpc::Status resume(v1::Experiments::Stub& stub, const std::string& id, v1::Experiment* out = nullptr) {
+  v1::ResumeExperimentRequest request;
+  request.set_id(id);
+  request.set_reason("fixed the node");
+  v1::Experiment e;
+  grpc::ClientContext context;
+  const auto status = stub.ResumeExperiment(with_deadline(context), request, &e);
+  if (out) *out = e;
+  return status;
+}
+
+// `toda resume`: a FAILED experiment continues in the stage it failed in,
+// from that stage's newest registered checkpoint, with fresh attempts, and
+// runs to SUCCEEDED; the stages that had succeeded are not run again.
+TEST_F(WorkersServiceTest, AFailedExperimentResumesFromItsNewestCheckpointToSucceeded) {
+  const auto id =
+      submit(*experiments_, "stages: [targetmix, pseudo_label, evaluate]\n"
+                            "service: {trainers: 1, augmenters: 0, max_attempts: 1}\n")
+          .experiment()
+          .id();
+  auto t = worker(v1::WORKER_ROLE_TRAINER);
+  v1::CompleteAssignmentResponse done;
+  auto a = t->take_assignment();
+  ASSERT_TRUE(t->complete(a.assignment_id(), true, &done, {checkpoint("targetmix/final.pt", 10, true)}).ok());
+  a = t->take_assignment();
+  ASSERT_EQ(a.stage(), v1::STAGE_PSEUDO_LABEL);
+  v1::ReportProgressResponse progress;
+  ASSERT_TRUE(t->report(a.assignment_id(), 6, 10, 0.9, &progress, {checkpoint(write_checkpoint("pl_6.pt"), 6)}).ok());
+  ASSERT_TRUE(t->complete(a.assignment_id(), false, &done, {}, {}, true, "node gpu3 fell off the bus").ok());
+  auto e = get_experiment(*experiments_, id);
+  ASSERT_EQ(e.state(), v1::EXPERIMENT_STATE_FAILED);
+  // Nothing to resume for a live or finished experiment, nor for a stranger id.
+  v1::Experiment resumed;
+  EXPECT_EQ(resume(*experiments_, "exp-424242").error_code(), grpc::StatusCode::NOT_FOUND);
+
+  ASSERT_TRUE(resume(*experiments_, id, &resumed).ok());
+  EXPECT_EQ(resumed.state(), v1::EXPERIMENT_STATE_PSEUDO_LABEL);
+  EXPECT_EQ(resumed.current_stage(), v1::STAGE_PSEUDO_LABEL);
+  EXPECT_EQ(resumed.generation(), 1);
+  EXPECT_TRUE(resumed.error().empty()) << resumed.error();
+  EXPECT_EQ(resume(*experiments_, id).error_code(), grpc::StatusCode::FAILED_PRECONDITION);  // live now
+  const auto b = t->take_assignment();
+  EXPECT_EQ(b.stage(), v1::STAGE_PSEUDO_LABEL);
+  EXPECT_EQ(b.generation(), 1);
+  EXPECT_EQ(b.start_step(), 6);  // the checkpoint of the failed attempt
+  ASSERT_EQ(b.inputs_size(), 2);  // the teacher of the stage that had succeeded, the failed attempt's checkpoint
+  EXPECT_EQ(b.inputs(0).stage(), v1::STAGE_TARGETMIX);
+  // max_attempts is 1: a resumed stage gets fresh attempts, so this one counts
+  // alone; it succeeds, and so does evaluate.
+  ASSERT_TRUE(t->complete(b.assignment_id(), true, &done, {checkpoint("pseudo_label/final.pt", 10, true)}).ok());
+  const auto c = t->take_assignment();
+  EXPECT_EQ(c.stage(), v1::STAGE_EVALUATE);
+  ASSERT_TRUE(t->complete(c.assignment_id(), true, &done).ok());
+  e = get_experiment(*experiments_, id);
+  EXPECT_EQ(e.state(), v1::EXPERIMENT_STATE_SUCCEEDED);
+  EXPECT_EQ(resume(*experiments_, id).error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  // Every attempt is kept with its reason: the failure before the resume too.
+  ASSERT_EQ(e.attempts_size(), 4);
+  EXPECT_EQ(e.attempts(1).stage(), v1::STAGE_PSEUDO_LABEL);
+  EXPECT_EQ(e.attempts(1).status(), v1::ATTEMPT_STATUS_FAILED);
+  EXPECT_NE(e.attempts(1).error().find("node gpu3 fell off the bus"), std::string::npos) << e.attempts(1).error();
+  EXPECT_EQ(e.attempts(2).generation(), 1);
+  EXPECT_EQ(e.attempts(2).start_step(), 6);
+  EXPECT_EQ(e.attempts(2).status(), v1::ATTEMPT_STATUS_SUCCEEDED);
+
+  // A cancelled experiment resumes too; one cancelled before it started goes
+  // back to QUEUED.
+  const auto queued = submit(*experiments_, "stages: [targetmix]\nservice: {trainers: 2, augmenters: 0}\n").experiment().id();
+  v1::CancelExperimentRequest cancel;
+  cancel.set_id(queued);
+  v1::Experiment cancelled;
+  grpc::ClientContext context;
+  ASSERT_TRUE(experiments_->CancelExperiment(with_deadline(context), cancel, &cancelled).ok());
+  ASSERT_TRUE(resume(*experiments_, queued, &resumed).ok());
+  EXPECT_EQ(resumed.state(), v1::EXPERIMENT_STATE_QUEUED);
+  EXPECT_EQ(resumed.generation(), 1);
+  EXPECT_EQ(resumed.attempt_status(), v1::ATTEMPT_STATUS_PENDING);
+}
+
+// Every attempt's failure reason is stored and returned (not only the last
+// error), and a waiting experiment says what it waits for.
+TEST_F(WorkersServiceTest, EveryAttemptKeepsItsFailureAndAWaitingExperimentSaysWhy) {
+  const auto id =
+      submit(*experiments_, "stages: [targetmix]\nservice: {trainers: 2, augmenters: 1, max_attempts: 3}\n")
+          .experiment()
+          .id();
+  auto e = get_experiment(*experiments_, id);
+  EXPECT_EQ(e.waiting_reason(), "waiting for 2 trainers, 0 idle of 0 registered; 1 augmenter, 0 idle of 0 registered");
+  auto t1 = worker(v1::WORKER_ROLE_TRAINER);
+  e = get_experiment(*experiments_, id);
+  EXPECT_EQ(e.waiting_reason(), "waiting for 2 trainers, 1 idle of 1 registered; 1 augmenter, 0 idle of 0 registered");
+  auto g = worker(v1::WORKER_ROLE_AUGMENTER, "127.0.0.1:7200");
+  e = get_experiment(*experiments_, id);
+  EXPECT_EQ(e.waiting_reason(), "waiting for 2 trainers, 1 idle of 1 registered");
+  auto t2 = worker(v1::WORKER_ROLE_TRAINER);
+  v1::CompleteAssignmentResponse done;
+  for (const char* why : {"first: CUDA error: an illegal memory access", "second: Gloo connection closed"}) {
+    const auto a = t1->take_assignment();
+    const auto b = t2->take_assignment();
+    g->take_assignment();
+    EXPECT_TRUE(get_experiment(*experiments_, id).waiting_reason().empty());  // running
+    ASSERT_TRUE(t1->complete(a.assignment_id(), false, &done, {}, {}, true, why).ok());
+    ASSERT_TRUE(t2->complete(b.assignment_id(), false, &done).ok());
+    v1::GetAssignmentResponse none;
+    ASSERT_TRUE(g->get_assignment(&none, 50).ok());  // acknowledges the abort
+  }
+  e = get_experiment(*experiments_, id);
+  ASSERT_EQ(e.attempts_size(), 3);
+  EXPECT_NE(e.attempts(0).error().find("first: CUDA error"), std::string::npos) << e.attempts(0).error();
+  EXPECT_NE(e.attempts(1).error().find("second: Gloo"), std::string::npos) << e.attempts(1).error();
+  EXPECT_EQ(e.attempts(2).generation(), 2);
+  EXPECT_GT(e.attempts(0).started_unix_ms(), 0);
+  EXPECT_GT(e.attempts(0).ended_unix_ms(), 0);
+}
+
 }  // namespace
 }  // namespace toda::server

@@ -188,5 +188,29 @@ TEST(ExperimentConfig, BaseChains) {
   EXPECT_THROW(load_experiment_config(dir.path + "/loop1.yaml"), std::invalid_argument);
 }
 
+// The schema (augment/experiment_schema.h, which the coordinator applies at
+// submission too) checks each file of a base chain on its own, so that an
+// error names the file and the line it is on, not the file that was loaded
+// (whose merged copy used to put every key on line 1).
+TEST(ExperimentConfig, AnErrorInABaseNamesTheBaseFileAndItsLine) {
+  ScratchFolder dir("experiment_config_base_error");
+  {
+    std::ofstream(dir.path + "/a.yaml") << kMinimal << "seed: 5\nstage_2: {epochs: 1}\n";  // line 10
+    std::ofstream(dir.path + "/b.yaml") << "base: a.yaml\nseed: 6\n\nstage1: {epochs: 0}\n";
+    std::ofstream(dir.path + "/c.yaml") << "base: b.yaml\n";
+  }
+  const std::string folder = std::filesystem::path(dir.path).lexically_normal().string();  // as bases resolve
+  std::string m = message_of([&] { load_experiment_config(dir.path + "/c.yaml"); });
+  EXPECT_NE(m.find(folder + "/b.yaml:4: 'stage1.epochs'"), std::string::npos) << m;
+  std::ofstream(dir.path + "/b.yaml") << "base: a.yaml\nseed: 6\n";
+  m = message_of([&] { load_experiment_config(dir.path + "/c.yaml"); });
+  EXPECT_NE(m.find(folder + "/a.yaml:10: 'stage_2'"), std::string::npos) << m;
+  // An error of the loaded file keeps its line after the merge.
+  std::ofstream(dir.path + "/a.yaml") << kMinimal;
+  std::ofstream(dir.path + "/c.yaml") << "base: b.yaml\n\nstage1:\n  batch_size: 0\n";
+  m = message_of([&] { load_experiment_config(dir.path + "/c.yaml"); });
+  EXPECT_NE(m.find(dir.path + "/c.yaml:4: 'stage1.batch_size'"), std::string::npos) << m;
+}
+
 }  // namespace
 }  // namespace toda::stages

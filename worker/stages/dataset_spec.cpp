@@ -1,48 +1,32 @@
 #include "worker/stages/dataset_spec.h"
 
-#include <cstdint>
-#include <filesystem>
-#include <stdexcept>
-
-#include "augment/data/dataset.h"
+#include "augment/experiment_schema.h"
 
 namespace toda::stages {
 
+// The entry's schema is augment/experiment_schema.h's, which the
+// coordinator's submission check applies too.
+
 std::string resolve_config_path(const std::string& base_dir, const std::string& path) {
-  if (path.empty()) return path;
-  const std::filesystem::path p(path);
-  if (p.is_absolute() || base_dir.empty()) return path;
-  return (std::filesystem::path(base_dir) / p).lexically_normal().string();
+  return toda::augment::resolve_config_path(base_dir, path);
 }
 
 DatasetSpec parse_dataset_spec(const toda::data::synth::YamlFields& parent, const std::string& key,
                                const std::string& base_dir) {
-  const toda::data::synth::YamlFields f = parent.map(key);
-  f.allow_only({"format", "root", "split", "version", "limit"});
+  const toda::augment::DatasetEntry entry = toda::augment::read_dataset_entry(parent, key, base_dir);
   DatasetSpec spec;
-  try {
-    spec.location.kind = toda::data::parse_dataset_kind(f.text("format"));
-  } catch (const std::invalid_argument&) {
-    f.fail("format", "expected kitti, nuscenes or waymo, got '" + f.text("format") + "'");
-  }
-  spec.location.root = resolve_config_path(base_dir, f.text("root"));
-  if (spec.location.root.empty()) f.fail("root", "must not be empty");
-  spec.split_as_written = f.text("split", "");
-  set_dataset_root(spec, spec.location.root);
-  spec.location.version = f.text("version", "");
-  const std::int64_t limit = f.integer("limit", 0);
-  if (limit < 0) f.fail("limit", "must not be negative");
-  spec.limit = static_cast<std::size_t>(limit);
+  spec.location = entry.location;
+  spec.limit = entry.limit;
+  spec.split_as_written = entry.split_as_written;
   return spec;
 }
 
 void set_dataset_root(DatasetSpec& spec, const std::string& root) {
-  spec.location.root = root;
-  spec.location.split = spec.split_as_written;
-  if (spec.location.kind == toda::data::DatasetKind::kNuScenes && !spec.location.split.empty() &&
-      spec.location.split != "all") {
-    spec.location.split = resolve_config_path(root, spec.location.split);
-  }
+  toda::augment::DatasetEntry entry;
+  entry.location = spec.location;
+  entry.split_as_written = spec.split_as_written;
+  toda::augment::set_dataset_entry_root(entry, root);
+  spec.location = entry.location;
 }
 
 }  // namespace toda::stages
