@@ -200,27 +200,16 @@ bool runs(const ExperimentSchema& c, const std::string& stage) {
   return std::find(c.stages.begin(), c.stages.end(), stage) != c.stages.end();
 }
 
-// Dataset entries of an incomplete document: whatever keys are present.
-std::optional<DatasetEntry> dataset_entry(const Reader& data, const std::string& key, const std::string& base_dir,
-                                          bool complete) {
-  if (complete) return read_dataset_entry(data.f, key, base_dir);
-  if (!data.f.has(key) || data.f.node(key).IsNull()) return std::nullopt;
-  const YamlFields f = data.f.map(key);
-  f.allow_only({"format", "root", "split", "version", "limit"});
-  DatasetEntry entry;
-  if (f.has("format")) {
-    try {
-      entry.location.kind = toda::data::parse_dataset_kind(f.text("format"));
-    } catch (const std::invalid_argument&) {
-      f.fail("format", "expected kitti, nuscenes or waymo, got '" + f.text("format") + "'");
-    }
+// Which of the files a config names are checked: with a complete document
+// all of them, otherwise only absolute paths (a relative one may resolve in a
+// folder this reader does not know).
+struct FileCheck {
+  bool on = false;
+  bool complete = true;
+  bool wanted(const std::string& path) const {
+    return on && !path.empty() && (complete || std::filesystem::path(path).is_absolute());
   }
-  if (f.has("root") && f.text("root").empty()) f.fail("root", "must not be empty");
-  f.text("split", "");
-  f.text("version", "");
-  if (f.integer("limit", 0) < 0) f.fail("limit", "must not be negative");
-  return std::nullopt;
-}
+};
 
 void require_file(const YamlFields& f, const std::string& key, const std::string& path, bool folder) {
   std::error_code ec;
@@ -233,12 +222,43 @@ void require_file(const YamlFields& f, const std::string& key, const std::string
   }
 }
 
-void require_dataset_files(const YamlFields& data, const std::string& key, const DatasetEntry& entry) {
+void require_file(const FileCheck& files, const YamlFields& f, const std::string& key, const std::string& path,
+                  bool folder) {
+  if (files.wanted(path)) require_file(f, key, path, folder);
+}
+
+// `kind_known`: the entry's format is known (a partial document may leave it to a base).
+void require_dataset_files(const FileCheck& files, const YamlFields& data, const std::string& key,
+                           const DatasetEntry& entry, bool kind_known = true) {
   const YamlFields f = data.map(key);
-  require_file(f, "root", entry.location.root, true);
-  if (entry.location.kind == toda::data::DatasetKind::kNuScenes && !entry.location.split.empty() &&
+  if (!entry.location.root.empty()) require_file(files, f, "root", entry.location.root, true);
+  if (kind_known && entry.location.kind == toda::data::DatasetKind::kNuScenes && !entry.location.split.empty() &&
       entry.location.split != "all") {
-    require_file(f, "split", entry.location.split, false);
+    require_file(files, f, "split", entry.location.split, false);
+  }
+}
+
+// Dataset entries of an incomplete document: whatever keys are present.
+void check_partial_dataset_entry(const Reader& data, const std::string& key, const std::string& base_dir,
+                                 const FileCheck& files) {
+  if (!data.f.has(key) || data.f.node(key).IsNull()) return;
+  const YamlFields f = data.f.map(key);
+  f.allow_only({"format", "root", "split", "version", "limit"});
+  DatasetEntry entry;
+  if (f.has("format")) {
+    try {
+      entry.location.kind = toda::data::parse_dataset_kind(f.text("format"));
+    } catch (const std::invalid_argument&) {
+      f.fail("format", "expected kitti, nuscenes or waymo, got '" + f.text("format") + "'");
+    }
+  }
+  if (f.has("root") && f.text("root").empty()) f.fail("root", "must not be empty");
+  entry.split_as_written = f.text("split", "");
+  f.text("version", "");
+  if (f.integer("limit", 0) < 0) f.fail("limit", "must not be negative");
+  if (f.has("root")) {
+    set_dataset_entry_root(entry, resolve_config_path(base_dir, f.text("root")));
+    require_dataset_files(files, data.f, key, entry, f.has("format"));
   }
 }
 
@@ -296,7 +316,7 @@ YAML::Node merge_experiment_document(YAML::Node doc, const std::string& where, c
 ExperimentSchema read_experiment_schema(const YAML::Node& root, const std::string& where,
                                         const ExperimentSchemaOptions& options) {
   const bool complete = options.complete;
-  const bool check_files = complete && options.check_files;
+  const FileCheck files{options.check_files, complete};
   const std::string& base_dir = options.base_dir;
   if (!root.IsMap()) throw toda::data::DatasetError(where + ": an experiment config must be a YAML map");
   const Reader top(YamlFields(root, where), complete);
@@ -317,7 +337,7 @@ ExperimentSchema read_experiment_schema(const YAML::Node& root, const std::strin
   c.name = f.text("name", std::filesystem::path(where).stem().string());
   c.description = f.text("description", "");
   c.model_config = resolve_config_path(base_dir, top.required_text("model"));
-  if (check_files) require_file(f, "model", c.model_config, false);
+  require_file(files, f, "model", c.model_config, false);
 
   const Reader data = top.map("data");
   data.f.allow_only({"source", "target_train", "target_val"});
@@ -327,13 +347,13 @@ ExperimentSchema read_experiment_schema(const YAML::Node& root, const std::strin
     }
     c.target_train = read_dataset_entry(data.f, "target_train", base_dir);
     c.target_val = read_dataset_entry(data.f, "target_val", base_dir);
-    if (check_files) {
-      if (c.source_data) require_dataset_files(data.f, "source", *c.source_data);
-      require_dataset_files(data.f, "target_train", c.target_train);
-      require_dataset_files(data.f, "target_val", c.target_val);
-    }
+    if (c.source_data) require_dataset_files(files, data.f, "source", *c.source_data);
+    require_dataset_files(files, data.f, "target_train", c.target_train);
+    require_dataset_files(files, data.f, "target_val", c.target_val);
   } else {
-    for (const char* key : {"source", "target_train", "target_val"}) dataset_entry(data, key, base_dir, false);
+    for (const char* key : {"source", "target_train", "target_val"}) {
+      check_partial_dataset_entry(data, key, base_dir, files);
+    }
   }
 
   const Reader labels = top.map("labels");
@@ -372,7 +392,7 @@ ExperimentSchema read_experiment_schema(const YAML::Node& root, const std::strin
     }
   }
   c.stage1.pipeline = resolve_config_path(base_dir, s1r.required_text("pipeline"));
-  if (check_files) require_file(s1, "pipeline", c.stage1.pipeline, false);
+  require_file(files, s1, "pipeline", c.stage1.pipeline, false);
   if (s1.has("p_mix")) c.stage1.p_mix = probability(s1, "p_mix", 0);
   c.stage1.ldm = optional_flag(s1, "ldm");
   c.stage1.enhanced = optional_flag(s1, "enhanced");
@@ -402,10 +422,8 @@ ExperimentSchema read_experiment_schema(const YAML::Node& root, const std::strin
     ExperimentSchema::Stage2 s;
     s.am_pipeline = resolve_config_path(base_dir, s2r.required_text("am_pipeline"));
     s.pm_pipeline = resolve_config_path(base_dir, s2r.required_text("pm_pipeline"));
-    if (check_files) {
-      require_file(s2, "am_pipeline", s.am_pipeline, false);
-      require_file(s2, "pm_pipeline", s.pm_pipeline, false);
-    }
+    require_file(files, s2, "am_pipeline", s.am_pipeline, false);
+    require_file(files, s2, "pm_pipeline", s.pm_pipeline, false);
     s.adversarial = s2.boolean("adversarial", true);
     s.consistency = s2.boolean("consistency", true);
     s.mixup = s2.boolean("mixup", true);

@@ -52,7 +52,9 @@ struct ExperimentSchemaOptions {
   // cannot see the bases that may supply the rest.
   bool complete = true;
   // Every file the config reads must exist: the model, the pipelines, each
-  // dataset's root and nuScenes split file (only with `complete`).
+  // dataset's root and nuScenes split file. In an incomplete document only
+  // the absolute paths present are checked (a relative one resolves where
+  // the reader may not know).
   bool check_files = false;
 };
 

@@ -563,6 +563,7 @@ v1::SubmitExperimentResponse Coordinator::submit(const v1::SubmitExperimentReque
       ConfigCheck check;
       check.stage_schema = true;
       check.config_root = options_.paths.config_root;
+      check.absolute_files = options_.paths.confined();
       if (!request.config_path().empty()) check.document_name = request.config_path();
       parse_experiment_config(request.config_yaml(), overrides, check);
     }

@@ -204,7 +204,7 @@ void check_stage_schema(const std::string& yaml_text, const std::vector<std::str
   toda::augment::ExperimentSchemaOptions options;
   options.base_dir = check.config_root;
   options.complete = !check.config_root.empty();
-  options.check_files = options.complete;
+  options.check_files = options.complete || check.absolute_files;
   const std::string& where = check.document_name;
   try {
     YAML::Node doc = YAML::Load(yaml_text);

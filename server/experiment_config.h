@@ -60,6 +60,9 @@ struct ConfigCheck {
   // Empty: the keys present are checked (unknown keys, types, ranges), but
   // not what a base the coordinator cannot read may supply.
   std::string config_root;
+  // Without a config root: the absolute paths a config reads must exist
+  // (the coordinator sees the shared data roots when it confines paths).
+  bool absolute_files = false;
   // Names the submitted document in errors (the client's file path).
   std::string document_name = "the submitted config";
 };

@@ -23,6 +23,8 @@ class ExperimentsServiceTest : public ::testing::Test {
     auto options = loopback_options(dir_);
     options.listen = listen;
     options.coordinator.paths.config_root = config_root;
+    options.coordinator.paths.data_roots = data_roots_;
+    options.coordinator.paths.artifact_root = options.coordinator.artifact_root;
     server_ = std::make_unique<CoordinatorServer>(options);
     stub_ = v1::Experiments::NewStub(rpc::make_channel(server_->target()));
   }
@@ -76,6 +78,7 @@ class ExperimentsServiceTest : public ::testing::Test {
     return all;
   }
 
+  std::vector<std::string> data_roots_;
   ScratchDir dir_{"experiments_service"};
   std::unique_ptr<CoordinatorServer> server_;
   std::unique_ptr<v1::Experiments::Stub> stub_;
@@ -389,6 +392,28 @@ TEST_F(ExperimentsServiceTest, WithoutAConfigRootTheKeysPresentAreStillChecked) 
   EXPECT_EQ(list().experiments_size(), 0);
   // A partial config whose base the workers hold is accepted.
   EXPECT_TRUE(submit(*stub_, "base: _stage2.yaml\nstage1: {epochs: 3}\nservice: {trainers: 2}\n").created());
+}
+
+// A coordinator that confines paths to shared data roots sees them: without
+// a config root it still refuses an absolute dataset path that is not there.
+TEST_F(ExperimentsServiceTest, ADatasetMissingFromTheSharedRootsIsRefused) {
+  const std::string data = std::filesystem::path(dir_.path + "/data").lexically_normal().string();
+  std::filesystem::create_directories(data + "/waymo");
+  data_roots_ = {data};
+  server_->shutdown();
+  server_.reset();
+  start();
+  grpc::Status status;
+  submit(*stub_, std::string(kTinyConfig) + "data:\n  source: {format: waymo, root: " + data + "/wayom, split: train}\n",
+         {}, &status);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(status.error_message().find(":5: 'data.source.root': does not exist: " + data + "/wayom"),
+            std::string::npos)
+      << status.error_message();
+  EXPECT_EQ(list().experiments_size(), 0);
+  EXPECT_TRUE(submit(*stub_, std::string(kTinyConfig) + "data:\n  source: {format: waymo, root: " + data +
+                                 "/waymo, split: train}\n")
+                  .created());
 }
 
 }  // namespace
