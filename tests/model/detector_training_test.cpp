@@ -297,9 +297,10 @@ TEST(StepTimelineCuda, DeviceEventsTimeTheQueuedWorkWithoutWaiting) {
   reset_peak_device_memory(cuda);
   StepTimeline timeline(cuda);
   const at::Tensor a = at::rand({4096, 4096}, at::TensorOptions().device(cuda));
-  // The first matmul of a process initialises cuBLAS and loads its kernels
-  // (over 0.5 s on the host on an H200): warm up before timing launches.
-  (void)at::mm(a, a).sum().item<double>();
+  // The first matmul of a process initialises cuBLAS (over 0.5 s on the
+  // host on an H200), and CUDA loads each kernel's module at its first
+  // launch (the division's cost 23 ms there): run the timed ops once first.
+  (void)(at::mm(a, a) / 4096.0).sum().item<double>();
   timeline.begin(StepPhase::kCollate);
   timeline.begin(StepPhase::kForward);
   const auto launch = std::chrono::steady_clock::now();
