@@ -173,10 +173,13 @@ std::string plan_text(const v1::Experiment& e) {
 
 // "targetmix g1 failed (from step 40): worker w-3 ... lost", one line per attempt.
 std::string attempt_line(const v1::AttemptSummary& a) {
-  std::string out = std::string(server::stage_name(a.stage())) + " g" + std::to_string(a.generation()) + " " +
-                    attempt_text(a.status());
+  const std::string status = attempt_text(a.status());
+  std::string out = std::string(server::stage_name(a.stage())) + " g" + std::to_string(a.generation()) + " " + status;
   if (a.start_step() > 0) out += " (from step " + std::to_string(a.start_step()) + ")";
-  if (!a.error().empty()) out += ": " + a.error();
+  std::string error = a.error();
+  if (error.rfind(status, 0) == 0) error.erase(0, status.size());  // "cancelled: why" after "cancelled"
+  if (error.rfind(": ", 0) == 0) error.erase(0, 2);
+  if (!error.empty()) out += ": " + error;
   return out;
 }
 

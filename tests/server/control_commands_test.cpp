@@ -131,6 +131,8 @@ TEST_F(ControlCommandsTest, SubmitListStatusCancel) {
   run = ctl({"cancel", "exp-000001", "--reason", "typo"});
   ASSERT_EQ(run.code, 0) << run.err;
   EXPECT_EQ(run.out, "exp-000001  CANCELLED\n");
+  run = ctl({"status", "exp-000001"});
+  EXPECT_NE(run.out.find("attempts   evaluate g0 cancelled: typo\n"), std::string::npos) << run.out;
   run = ctl({"cancel", "exp-000001"});
   EXPECT_EQ(run.code, 1);
   EXPECT_NE(run.err.find("FAILED_PRECONDITION"), std::string::npos) << run.err;
