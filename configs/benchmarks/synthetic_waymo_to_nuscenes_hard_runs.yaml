@@ -72,6 +72,17 @@ runs:
   - {config: polar_enhanced_matching.yaml, name: targetmix_ptm0p6, set: [stage1.p_mix=0.6]}
   - {config: toda.yaml, name: toda_pam0p2, teacher: polar_enhanced_matching, set: [labels.fraction=0.01, stage2.p_am=0.2]}
   - {config: toda.yaml, name: toda_pam0p4, teacher: polar_enhanced_matching, set: [labels.fraction=0.01, stage2.p_am=0.4]}
+  # Diagnostics, added on 2026-12-20 AFTER the 1 % rows of seeds 0-2 came in
+  # (bench/RESULTS.md, "seeds 0, 1 and 2"): they change no run above and
+  # no part of the benchmark, and their results are read as diagnostics,
+  # never as Table rows. LiDAR distribution matching cost the TargetMix
+  # teacher 10 AP there, and no stage 1 had flattened at 4 epochs:
+  # (a) TODA's stage 2 on the TargetMix teacher without matching;
+  # (b) the three stage-1 variants with 8 epochs instead of 4.
+  - {config: toda.yaml, name: toda_on_polar_enhanced, teacher: polar_enhanced, set: [labels.fraction=0.01]}
+  - {config: cutmix.yaml, name: cutmix_8ep, set: [stage1.epochs=8]}
+  - {config: polar_enhanced.yaml, name: polar_enhanced_8ep, set: [stage1.epochs=8]}
+  - {config: polar_enhanced_matching.yaml, name: targetmix_8ep, set: [stage1.epochs=8]}
 comparisons:
   - [toda_1pct, ssda3d_1pct]
   - [toda_0p5pct, ssda3d_0p5pct]
@@ -85,3 +96,8 @@ comparisons:
   - [adv, polar_enhanced_matching]
   - [adv_cons, adv]
   - [toda_1pct, adv_cons]
+  # the diagnostics'
+  - [toda_on_polar_enhanced, ssda3d_1pct]
+  - [toda_on_polar_enhanced, toda_1pct]
+  - [targetmix_8ep, polar_enhanced_8ep]
+  - [polar_enhanced_8ep, cutmix_8ep]
