@@ -9,6 +9,8 @@
 #     nothing. A trainer that only looks for an abort between steps would
 #     wait there for good;
 #   - the experiment is CANCELLED and its stage-1 checkpoint is kept;
+#   - `toda resume` runs it again (g1) from that checkpoint, and status
+#     keeps the cancelled attempt (then it is cancelled again);
 #   - once the augmenters run again (SIGCONT; by then the coordinator may
 #     have marked them LOST and they register again), the same cluster
 #     takes a second experiment to SUCCEEDED, so the cancel left no worker
@@ -97,6 +99,34 @@ frozen=()
 "$toda" status "$first" >"$work/status.out" || true
 grep -q "CANCELLED" "$work/status.out" || fail "experiment $first is not CANCELLED: $(cat "$work/status.out")"
 [[ -s "$checkpoint" ]] || fail "the cancel lost the stage-1 checkpoint"
+
+# 2b. `toda resume`: the cancelled experiment goes back to stage 1 (g1) and
+# resumes from the checkpoint the cancelled attempt left; then it is
+# cancelled again, so that the cluster is free for the next one.
+"$toda" resume "$first" --reason "resume check" >"$work/resume.out" || fail "toda resume failed: $(cat "$work/resume.out")"
+resumed_from=""
+for _ in $(seq 1 600); do
+  resumed_from=$("$toda" status "$first" --json 2>/dev/null | python3 -c '
+import json, sys
+e = json.load(sys.stdin)
+for a in e.get("attempts", []):
+    if a.get("generation", 0) == 1 and a.get("status") == "ATTEMPT_STATUS_RUNNING" and int(a.get("start_step", "0")) > 0:
+        print(a["start_step"])
+' 2>/dev/null || true)
+  [[ -n "$resumed_from" ]] && break
+  sleep 0.2
+done
+[[ -n "$resumed_from" ]] || fail "the resumed $first did not run g1 from a checkpoint: $("$toda" status "$first")"
+"$toda" status "$first" | grep -q "targetmix g0 cancelled" || fail "status lost the cancelled attempt"
+"$toda" cancel "$first" >"$work/cancel2.out" || fail "the second cancel failed: $(cat "$work/cancel2.out")"
+cancelled_at=$SECONDS
+while (( SECONDS - cancelled_at <= 30 )); do  # training, they stop between steps
+  stopped=$(grep -cE "trainer: [^ ]*$first[^ ]* stopped: " "$work/up.err" || true)
+  (( stopped >= 4 )) && break
+  sleep 0.2
+done
+(( stopped >= 4 )) || fail "the resumed attempt's trainers did not stop within 30 s of the second cancel"
+echo "toda resume ran $first again from step $resumed_from of the cancelled attempt"
 
 # 3. The same workers run the next experiment to the end.
 second=$("$toda" submit "$config" "${sets[@]}" --set "output_dir=$work/cluster/runs/after" | awk '{print $1}')
