@@ -12,6 +12,13 @@
 #include "worker/data_plane_service.h"
 #include "worker/synthetic_scan_source.h"
 #include "worker/tensor_codec.h"
+#include "worker/tensor_wire.h"
+
+#include <ATen/ops/cat.h>
+#include <ATen/ops/ones.h>
+#include <ATen/ops/zeros.h>
+
+#include <limits>
 
 namespace toda::worker {
 namespace {
@@ -111,6 +118,40 @@ TEST_F(DataPlaneTest, RefusesMalformedRequests) {
     DataPlaneReader reader(rpc::make_channel(host_->target()), request(0, 1, 0));
     EXPECT_THROW(reader.next(), std::runtime_error);  // no length given, none configured
   }
+}
+
+TEST_F(DataPlaneTest, RefusesAStartWithNoStepsAfterIt) {
+  // start_step + i used to overflow past INT64_MAX.
+  auto r = request(0, 1, 2);
+  r.set_start_step(std::numeric_limits<std::int64_t>::max());
+  DataPlaneReader reader(rpc::make_channel(host_->target()), r);
+  EXPECT_THROW(reader.next(), std::runtime_error);
+}
+
+TEST(BatchChunks, AssemblyRejectsPartsThatDoNotConcatenate) {
+  const auto two_parts = [](const at::Tensor& a, const at::Tensor& b) {
+    std::vector<v1::BatchChunk> chunks(2);
+    for (int i = 0; i < 2; ++i) {
+      chunks[i].set_step(3);
+      chunks[i].set_chunk_index(i);
+      chunks[i].set_chunk_count(2);
+      auto* named = chunks[i].add_tensors();
+      named->set_name("x");
+      encode_tensor(i == 0 ? a : b, named->mutable_tensor());
+    }
+    return chunks;
+  };
+  EXPECT_TRUE(assemble_batch(two_parts(at::ones({2, 3}), at::zeros({1, 3})))[0].second.equal(
+      at::cat({at::ones({2, 3}), at::zeros({1, 3})})));
+  // Another dtype in the second part (at::cat used to promote it silently).
+  EXPECT_THROW(assemble_batch(two_parts(at::ones({2, 3}), at::zeros({1, 3}, at::kDouble))), std::invalid_argument);
+  // Other trailing dimensions, and scalars (c10::Error before, not std::invalid_argument).
+  EXPECT_THROW(assemble_batch(two_parts(at::ones({2, 3}), at::zeros({1, 4}))), std::invalid_argument);
+  EXPECT_THROW(assemble_batch(two_parts(at::ones({2}).sum(), at::zeros({2}).sum())), std::invalid_argument);
+  // A chunk count below 1 is refused as soon as the first chunk arrives.
+  v1::BatchChunk zero;
+  zero.set_chunk_count(0);
+  EXPECT_THROW(check_chunk_position(zero, zero, 0), std::invalid_argument);
 }
 
 TEST(BatchChunks, AssemblyRejectsInconsistentChunks) {

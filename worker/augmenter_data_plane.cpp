@@ -59,24 +59,19 @@ grpc::Status AugmenterDataPlane::StreamBatches(grpc::ServerContext* context, con
     stage = stage_;
   }
   if (!stage) return {grpc::StatusCode::UNAVAILABLE, "this augmenter serves no stage right now"};
-  if (request->experiment_id() != stage->experiment_id)
-    return {grpc::StatusCode::NOT_FOUND, "this augmenter serves experiment '" + stage->experiment_id + "', not '" +
-                                             request->experiment_id() + "'"};
-  if (request->world_size() != stage->world_size)
-    return {grpc::StatusCode::INVALID_ARGUMENT, "world size " + std::to_string(request->world_size()) +
-                                                    " differs from the stage's " + std::to_string(stage->world_size)};
-  if (std::none_of(stage->ranks.begin(), stage->ranks.end(),
-                   [&](const ServedStage::Share& s) { return s.rank == request->rank(); }))
-    return {grpc::StatusCode::INVALID_ARGUMENT, "this augmenter does not serve rank " + std::to_string(request->rank())};
-  const std::int64_t total = stage->source->total_steps();
-  // Steps past the stage's end are clamped: a trainer learns the end from the first batch.
-  const std::int64_t first = request->start_step();
-  const std::int64_t count =
-      request->num_steps() > 0 ? std::min(request->num_steps(), total - first) : total - first;
-  if (first < 0 || request->num_steps() < 0 || count <= 0)
-    return {grpc::StatusCode::INVALID_ARGUMENT, "steps [" + std::to_string(first) + ", " +
-                                                    std::to_string(first + count) + ") are outside the stage's [0, " +
-                                                    std::to_string(total) + ")"};
+  StreamScope scope;
+  scope.experiment_id = stage->experiment_id;
+  scope.world_size = stage->world_size;
+  for (const auto& share : stage->ranks) scope.ranks.push_back(share.rank);
+  scope.total_steps = stage->source->total_steps();
+  StepRange range;
+  try {
+    range = check_stream_request(*request, scope);
+  } catch (const StreamRequestError& e) {
+    return {e.not_found() ? grpc::StatusCode::NOT_FOUND : grpc::StatusCode::INVALID_ARGUMENT, e.what()};
+  }
+  const std::int64_t first = range.first;
+  const std::int64_t count = range.count;
 
   // Builder thread: batches [first, first + count) into a bounded queue.
   std::mutex queue_mutex;

@@ -32,6 +32,7 @@
 #include "proto/open_stream_limit.h"
 #include "toda/v1/data_plane.grpc.pb.h"
 #include "worker/contract_batch_source.h"
+#include "worker/data_plane_request.h"
 #include "worker/streamed_sample_source.h"
 #include "worker/worker_metrics.h"
 

@@ -3,6 +3,7 @@
 #include <stdexcept>
 
 #include "worker/data_plane_service.h"
+#include "worker/tensor_wire.h"
 
 namespace toda::worker {
 
@@ -26,6 +27,9 @@ std::optional<StepBatch> DataPlaneReader::next() {
   while (reader_->Read(&chunk)) {
     chunks.push_back(std::move(chunk));
     chunk = v1::BatchChunk();
+    // A chunk out of place (or a count below 1) fails here, not after the
+    // stream has buffered chunks that can never make a batch.
+    check_chunk_position(chunks.back(), chunks.front(), static_cast<int>(chunks.size() - 1));
     if (chunks.size() == static_cast<std::size_t>(chunks.front().chunk_count())) {
       StepBatch batch;
       batch.step = chunks.front().step();

@@ -1,12 +1,12 @@
 #include "worker/data_plane_service.h"
 
-#include <ATen/ops/cat.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <map>
 #include <stdexcept>
 
+#include "worker/data_plane_request.h"
 #include "worker/tensor_codec.h"
 
 namespace toda::worker {
@@ -20,20 +20,16 @@ DataPlaneService::DataPlaneService(DataPlaneOptions options, std::shared_ptr<con
 grpc::Status DataPlaneService::StreamBatches(grpc::ServerContext* context,
                                              const v1::StreamBatchesRequest* request,
                                              grpc::ServerWriter<v1::BatchChunk>* writer) {
-  if (request->experiment_id() != options_.experiment_id)
-    return {grpc::StatusCode::NOT_FOUND, "this augmenter serves experiment '" +
-                                             options_.experiment_id + "', not '" +
-                                             request->experiment_id() + "'"};
-  if (request->world_size() <= 0 || request->rank() < 0 || request->rank() >= request->world_size())
-    return {grpc::StatusCode::INVALID_ARGUMENT,
-            "rank " + std::to_string(request->rank()) + " is outside world_size " +
-                std::to_string(request->world_size())};
-  if (request->start_step() < 0 || request->num_steps() < 0)
-    return {grpc::StatusCode::INVALID_ARGUMENT, "start_step and num_steps must be >= 0"};
-  const std::int64_t num_steps =
-      request->num_steps() > 0 ? request->num_steps() : options_.default_num_steps;
-  if (num_steps <= 0)
-    return {grpc::StatusCode::INVALID_ARGUMENT, "num_steps is 0 and the stage sets no length"};
+  StreamScope scope;
+  scope.experiment_id = options_.experiment_id;
+  scope.default_num_steps = options_.default_num_steps;
+  StepRange range;
+  try {
+    range = check_stream_request(*request, scope);
+  } catch (const StreamRequestError& e) {
+    return {e.not_found() ? grpc::StatusCode::NOT_FOUND : grpc::StatusCode::INVALID_ARGUMENT, e.what()};
+  }
+  const std::int64_t num_steps = range.count;
 
   for (std::int64_t i = 0; i < num_steps; ++i) {
     if (context->IsCancelled()) return {grpc::StatusCode::CANCELLED, "trainer went away"};
@@ -85,28 +81,8 @@ std::vector<v1::BatchChunk> chunk_batch(std::int64_t step, const NamedTensors& t
 }
 
 NamedTensors assemble_batch(const std::vector<v1::BatchChunk>& chunks) {
-  if (chunks.empty()) throw std::invalid_argument("batch: no chunks");
-  const auto count = chunks.front().chunk_count();
-  if (count != static_cast<int>(chunks.size()))
-    throw std::invalid_argument("batch: expected " + std::to_string(count) + " chunks, got " +
-                                std::to_string(chunks.size()));
-  std::vector<std::string> order;
-  std::map<std::string, std::vector<at::Tensor>> parts;
-  for (int i = 0; i < count; ++i) {
-    const auto& chunk = chunks[static_cast<std::size_t>(i)];
-    if (chunk.chunk_index() != i || chunk.chunk_count() != count || chunk.step() != chunks.front().step())
-      throw std::invalid_argument("batch: chunk " + std::to_string(i) + " is out of sequence");
-    for (const auto& named : chunk.tensors()) {
-      if (named.name().empty()) throw std::invalid_argument("batch: tensor without a name");
-      if (!parts.count(named.name())) order.push_back(named.name());
-      parts[named.name()].push_back(decode_tensor(named.tensor()));
-    }
-  }
   NamedTensors out;
-  for (const auto& name : order) {
-    auto& list = parts[name];
-    out.emplace_back(name, list.size() == 1 ? list.front() : at::cat(list, 0));
-  }
+  for (const auto& [name, view] : assemble_wire_batch(chunks)) out.emplace_back(name, tensor_from_wire(view));
   return out;
 }
 

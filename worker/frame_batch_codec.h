@@ -13,7 +13,8 @@
 // frame (the Sample codec's bit-exact form, CRC-checked); a batch with a
 // missing tensor, a wrong dtype or shape, lengths that do not add up to the
 // payload, or a corrupted view throws std::invalid_argument naming what
-// failed. Every tensor is split along dim 0 by the chunker and concatenated
+// failed (the checks of frame_batch_wire.h, which the fuzz build runs on
+// arbitrary bytes). Every tensor is split along dim 0 by the chunker and concatenated
 // back, so any chunk size works.
 #pragma once
 
@@ -21,22 +22,9 @@
 #include <vector>
 
 #include "worker/batch_source.h"
-#include "worker/stages/sample_source.h"
+#include "worker/frame_batch_wire.h"
 
 namespace toda::worker {
-
-struct KeyedViews {
-  std::uint64_t epoch = 0;
-  std::uint64_t index = 0;
-  stages::SampleViews views;
-};
-
-struct FrameBatch {
-  int stage = 0;                  // toda.v1.Stage value
-  std::uint64_t dataset_size = 0; // the sample source's size(): samples per epoch
-  std::int64_t step = 0;          // global step
-  std::vector<KeyedViews> samples;
-};
 
 NamedTensors encode_frame_batch(const FrameBatch& batch);
 FrameBatch decode_frame_batch(const NamedTensors& tensors);

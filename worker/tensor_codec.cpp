@@ -40,7 +40,17 @@ const DTypePair& by_torch(at::ScalarType type) {
 
 }  // namespace
 
-std::size_t wire_element_size(v1::DType dtype) { return by_wire(dtype).size; }
+v1::DType wire_dtype(at::ScalarType type) {
+  for (const auto& p : kDTypes)
+    if (p.torch == type) return p.wire;
+  return v1::DTYPE_UNSPECIFIED;
+}
+
+at::Tensor tensor_from_wire(const WireTensorView& view) {
+  at::Tensor tensor = at::empty(view.shape, at::TensorOptions().dtype(by_wire(view.dtype).torch));
+  if (tensor.numel() > 0) view.copy_to(tensor.data_ptr());
+  return tensor;
+}
 
 void encode_tensor(const at::Tensor& tensor, v1::Tensor* out) {
   if (!tensor.defined()) throw std::invalid_argument("tensor: cannot encode an undefined tensor");
@@ -55,20 +65,8 @@ void encode_tensor(const at::Tensor& tensor, v1::Tensor* out) {
 
 at::Tensor decode_tensor(const v1::Tensor& message) {
   const DTypePair& type = by_wire(message.dtype());
+  const std::uint64_t numel = checked_element_count(message);
   std::vector<int64_t> shape(message.shape().begin(), message.shape().end());
-  std::uint64_t numel = 1;
-  for (const int64_t d : shape) {
-    if (d < 0) throw std::invalid_argument("tensor: negative dimension " + std::to_string(d));
-    if (d != 0 && numel > std::numeric_limits<std::uint64_t>::max() / static_cast<std::uint64_t>(d))
-      throw std::invalid_argument("tensor: shape overflows");
-    numel *= static_cast<std::uint64_t>(d);
-  }
-  if (numel > std::numeric_limits<std::uint64_t>::max() / type.size ||
-      numel * type.size != message.data().size()) {
-    throw std::invalid_argument("tensor: " + std::to_string(message.data().size()) +
-                                " data bytes do not match shape of " + std::to_string(numel) +
-                                " elements of " + std::to_string(type.size) + " bytes");
-  }
   at::Tensor tensor = at::empty(shape, at::TensorOptions().dtype(type.torch));
   if (numel > 0) std::memcpy(tensor.data_ptr(), message.data().data(), message.data().size());
   return tensor;

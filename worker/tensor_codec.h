@@ -8,6 +8,7 @@
 #include <ATen/core/Tensor.h>
 
 #include "toda/v1/tensor.pb.h"
+#include "worker/tensor_wire.h"
 
 namespace toda::worker {
 
@@ -17,8 +18,11 @@ void encode_tensor(const at::Tensor& tensor, v1::Tensor* out);
 // A new CPU tensor holding a copy of the message's data.
 at::Tensor decode_tensor(const v1::Tensor& message);
 
-// Element size in bytes of a wire dtype; throws for DTYPE_UNSPECIFIED or
-// values this build does not know.
-std::size_t wire_element_size(v1::DType dtype);
+// The wire dtype of a LibTorch dtype (DTYPE_UNSPECIFIED where it has none).
+v1::DType wire_dtype(at::ScalarType type);
+
+// A new CPU tensor of the given dtype and shape holding a copy of `view`'s bytes
+// (a view assemble_wire_batch checked).
+at::Tensor tensor_from_wire(const WireTensorView& view);
 
 }  // namespace toda::worker

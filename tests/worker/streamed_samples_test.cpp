@@ -139,6 +139,13 @@ TEST(FrameBatchCodec, RejectsMalformedBatches) {
   payload.data_ptr<std::uint8_t>()[60] ^= 0x5a;
   tensor_of(corrupted, "payload") = payload;
   expect_rejected(corrupted, "frame batch sample 0");
+  // A negative second-view length used to be read as "no second view".
+  NamedTensors negative = good;
+  at::Tensor lengths = tensor_of(negative, "lengths").clone();
+  ASSERT_EQ(lengths[1][1].item<std::int64_t>(), 0);  // sample 1 has one view
+  lengths[1][1] = -5;
+  tensor_of(negative, "lengths") = lengths;
+  expect_rejected(negative, "sample 1's second view length -5 runs past the payload");
   NamedTensors extra = good;
   tensor_of(extra, "payload") = at::cat({tensor_of(extra, "payload"), tensor_of(extra, "payload").narrow(0, 0, 3)});
   expect_rejected(extra, "payload bytes left over");

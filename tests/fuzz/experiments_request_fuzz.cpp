@@ -1,0 +1,148 @@
+// Fuzzes toda.v1.Experiments' requests (Submit, Get, List, Cancel, Watch,
+// GetResults) as the coordinator receives them: arbitrary bytes parsed as the
+// request, then the checks the service runs (the Coordinator's validation,
+// config parsing and path confinement, and the user's ownership rules of
+// access_control.h). rpc_fuzz_support.h has the input layout and the state.
+#include <cstdint>
+#include <cstdlib>
+#include <string>
+
+#include "server/access_control.h"
+#include "tests/fuzz/rpc_fuzz_support.h"
+#include "toda/v1/experiments.pb.h"
+
+namespace {
+
+using namespace toda;
+using toda::fuzz::expect_clean_outcome;
+
+const server::Principal& alice() {
+  static const server::Principal p{"alice", {server::Role::kUser}};
+  return p;
+}
+
+template <typename Request>
+bool parse(Request& request, const std::uint8_t* data, std::size_t size) {
+  return request.ParseFromArray(data, static_cast<int>(size));
+}
+
+void write_seeds(const std::string& dir) {
+  const toda::fuzz::FuzzCluster c;
+  v1::SubmitExperimentRequest submit;
+  submit.set_config_yaml(toda::fuzz::kFuzzConfig);
+  toda::fuzz::write_seed(dir, "submit", 0, submit);
+  submit.set_name("named run");
+  submit.set_idempotency_key("fuzz-1");
+  submit.add_overrides("seed=4");
+  submit.add_overrides("service.trainers=2");
+  toda::fuzz::write_seed(dir, "submit-overrides", 0, submit);
+  v1::SubmitExperimentRequest paths;
+  paths.set_config_yaml(
+      "name: paths\nmodel: ../models/tiny.yaml\noutput_dir: /etc/x\n"
+      "data: {source: {format: waymo, root: /srv/datasets/waymo, split: train}}\n"
+      "stages: [targetmix, {stage: evaluate, trainers: 1, augmenters: 0, steps: 0}]\n");
+  toda::fuzz::write_seed(dir, "submit-paths", 0, paths);
+  v1::GetExperimentRequest get;
+  get.set_id(c.experiment);
+  toda::fuzz::write_seed(dir, "get", 1, get);
+  get.set_id(c.queued);
+  toda::fuzz::write_seed(dir, "get-other-owner", 1, get);
+  v1::ListExperimentsRequest list;
+  list.set_page_size(1);
+  list.add_states(v1::EXPERIMENT_STATE_QUEUED);
+  toda::fuzz::write_seed(dir, "list", 2, list);
+  list.Clear();
+  list.set_page_token("1");
+  toda::fuzz::write_seed(dir, "list-page", 2, list);
+  v1::CancelExperimentRequest cancel;
+  cancel.set_id(c.experiment);
+  cancel.set_reason("fuzz");
+  toda::fuzz::write_seed(dir, "cancel", 3, cancel);
+  v1::WatchExperimentRequest watch;
+  watch.set_id(c.experiment);
+  toda::fuzz::write_seed(dir, "watch", 4, watch);
+  v1::GetResultsRequest results;
+  results.set_id(c.experiment);
+  toda::fuzz::write_seed(dir, "results", 5, results);
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  toda::fuzz::quiet_logs();
+  if (const char* dir = toda::fuzz::seeds_dir()) {
+    write_seeds(dir);
+    std::exit(0);
+  }
+  return 0;
+}
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  if (size == 0) return 0;
+  const int method = data[0] % 6;
+  ++data;
+  --size;
+  auto& c = toda::fuzz::cluster_for_input();
+  auto& core = *c.coordinator;
+  switch (method) {
+    case 0: {
+      v1::SubmitExperimentRequest r;
+      if (!parse(r, data, size)) return 0;
+      expect_clean_outcome("SubmitExperiment", [&] {
+        const auto response = core.submit(r, alice().name);
+        if (response.experiment().owner() != alice().name) std::abort();
+        server::require_access(alice(), response.experiment(), "read");
+      });
+      break;
+    }
+    case 1: {
+      v1::GetExperimentRequest r;
+      if (!parse(r, data, size)) return 0;
+      expect_clean_outcome("GetExperiment", [&] { server::require_access(alice(), core.get(r.id()), "read"); });
+      break;
+    }
+    case 2: {
+      v1::ListExperimentsRequest r;
+      if (!parse(r, data, size)) return 0;
+      expect_clean_outcome("ListExperiments", [&] {
+        const auto response = core.list(r);
+        for (const auto& e : response.experiments()) (void)server::may_access(alice(), e);
+      });
+      break;
+    }
+    case 3: {
+      v1::CancelExperimentRequest r;
+      if (!parse(r, data, size)) return 0;
+      expect_clean_outcome("CancelExperiment", [&] {
+        server::require_access(alice(), core.get(r.id()), "cancel");
+        core.cancel(r);
+      });
+      break;
+    }
+    case 4: {
+      v1::WatchExperimentRequest r;
+      if (!parse(r, data, size)) return 0;
+      expect_clean_outcome("WatchExperiment", [&] {
+        server::require_access(alice(), core.get(r.id()), "watch");
+        core.watch(
+            r.id(),
+            [&](const v1::ExperimentEvent& event) {
+              if (event.experiment_id() != r.id()) std::abort();
+              return false;
+            },
+            [] { return true; });
+      });
+      break;
+    }
+    case 5: {
+      v1::GetResultsRequest r;
+      if (!parse(r, data, size)) return 0;
+      expect_clean_outcome("GetResults", [&] {
+        server::require_access(alice(), core.get(r.id()), "read the results of");
+        core.results(r.id());
+      });
+      break;
+    }
+  }
+  return 0;
+}
