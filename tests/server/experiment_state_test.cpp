@@ -145,5 +145,24 @@ TEST(ExperimentState, NamesRoundTrip) {
   EXPECT_EQ(stage_of_state(kQueued), v1::STAGE_UNSPECIFIED);
 }
 
+// A resume leaves only FAILED or CANCELLED, into the state of the stage it
+// stopped in (QUEUED when none had started), and only for a planned stage;
+// next_state never allows it (it needs the stage).
+TEST(ExperimentState, ResumeLeavesOnlyFailedOrCancelledIntoAPlannedStage) {
+  const std::vector<v1::Stage> plan = {v1::STAGE_TARGETMIX, v1::STAGE_EVALUATE};
+  for (const S from : {kFailed, kCancelled}) {
+    EXPECT_EQ(resumed_state(from, v1::STAGE_TARGETMIX, plan), kTargetMix);
+    EXPECT_EQ(resumed_state(from, v1::STAGE_EVALUATE, plan), kEvaluate);
+    EXPECT_EQ(resumed_state(from, v1::STAGE_UNSPECIFIED, plan), kQueued);
+    EXPECT_FALSE(resumed_state(from, v1::STAGE_ADVMIX, plan).has_value());  // not in the plan
+  }
+  for (const S from : kAllStates) {
+    EXPECT_FALSE(next_state(from, Trigger::kResume, plan).has_value()) << state_name(from);
+    if (from == kFailed || from == kCancelled) continue;
+    EXPECT_FALSE(resumed_state(from, v1::STAGE_TARGETMIX, plan).has_value()) << state_name(from);
+  }
+  EXPECT_STREQ(trigger_name(Trigger::kResume), "resume");
+}
+
 }  // namespace
 }  // namespace toda::server
