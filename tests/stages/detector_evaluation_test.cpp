@@ -77,6 +77,27 @@ TEST(DetectorEvaluation, PerfectBoxesScoreOne) {
   EXPECT_NEAR(car.kitti_ap3d_r11, 1.0, 1e-9);
   EXPECT_EQ(car.num_ground_truth, 45u);
   EXPECT_EQ(car.num_predictions, 45u);
+  EXPECT_NEAR(car.max_recall, 1.0, 1e-9);
+  EXPECT_NEAR(car.precision_at_max_recall, 1.0, 1e-9);
+}
+
+// The operating point at 2 m: a frame's boxes 3 m off are 15 false
+// positives ranked first, so the 30 true ones reach recall 30 / 45 at
+// precision 30 / 45.
+TEST(DetectorEvaluation, OperatingPointAtTwoMetres) {
+  const std::vector<data::Frame> frames = grid_frames();
+  std::vector<std::vector<data::Box3D>> predictions = as_predictions(frames, 0);
+  for (data::Box3D& b : predictions[2]) {
+    b.center.x() += 3.0;
+    b.score += 0.5f;
+  }
+  const ClassEvaluation car = evaluate_predictions(frames, predictions, {"car"}).at("car");
+  EXPECT_NEAR(car.max_recall, 0.66, 1e-9);  // the last of the 101 recall points below 30 / 45
+  EXPECT_NEAR(car.precision_at_max_recall, 30.0 / 45.0, 0.01);
+  const ClassEvaluation none =
+      evaluate_predictions(frames, std::vector<std::vector<data::Box3D>>(frames.size()), {"car"}).at("car");
+  EXPECT_EQ(none.max_recall, 0.0);
+  EXPECT_EQ(none.precision_at_max_recall, 0.0);
 }
 
 TEST(DetectorEvaluation, AShiftOfThreeQuartersOfAMetreLosesOnlyTheHalfMetreThreshold) {

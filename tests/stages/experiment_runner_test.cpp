@@ -91,6 +91,25 @@ TEST_F(ExperimentRunner, StagesChainThroughTheirFiles) {
   EXPECT_NEAR(pp.samples_per_second, 4 / pl.wall_seconds, 1e-9);
   ASSERT_TRUE(read_pseudo_label_summary(artifact));
   EXPECT_DOUBLE_EQ(read_pseudo_label_summary(artifact)->gradient_seconds, pl.gradient_seconds);
+  // The pseudo-labels' quality needs the unlabelled scans' hidden boxes;
+  // with them it scores the artifact's boxes (which the stage-2 samples
+  // read) and leaves the unlabelled scans without boxes.
+  EXPECT_FALSE(report_pseudo_label_quality(config, data, artifact));
+  ExperimentData with_truth = data;
+  auto truth = std::make_shared<std::vector<std::vector<toda::data::Box3D>>>();
+  const FrameList unlabelled_with_boxes = street_list(4, 40, "u");  // as SetUp made them, boxes kept
+  for (const Frame& f : *unlabelled_with_boxes) truth->push_back(f.boxes);
+  with_truth.target_unlabelled_truth = truth;
+  const std::optional<PseudoLabelQuality> quality = report_pseudo_label_quality(config, with_truth, artifact);
+  ASSERT_TRUE(quality);
+  EXPECT_EQ(quality->frames, 4u);
+  EXPECT_GT(quality->truth_boxes, 0u);
+  EXPECT_TRUE(quality->mean_ap >= 0 && quality->mean_ap <= 1);
+  for (const Frame& f : *data.target_unlabelled) EXPECT_TRUE(f.boxes.empty());
+  with_truth.target_unlabelled_truth = std::make_shared<std::vector<std::vector<toda::data::Box3D>>>(4);
+  EXPECT_FALSE(report_pseudo_label_quality(config, with_truth, artifact));  // the dataset has no boxes for them
+  with_truth.target_unlabelled_truth = truth;
+  EXPECT_FALSE(report_pseudo_label_quality(config, with_truth, dir.path + "/missing.todapl"));  // a warning only
 
   const TrainedStage student = run_advmix_stage(config, data, teacher.checkpoint, artifact, dir.path + "/s/checkpoints", runtime);
   EXPECT_TRUE(std::filesystem::exists(student.checkpoint));
@@ -357,6 +376,33 @@ TEST(ResultsTable, RoundTripAndClosedGap) {
   EXPECT_THROW(row_from_json(nlohmann::json::parse("{\"name\": \"x\"}"), "<t>"), toda::data::DatasetError);
   EXPECT_THROW(row_from_json(nlohmann::json::parse("[1]"), "<t>"), toda::data::DatasetError);
   EXPECT_THROW(load_result_row("/nonexistent/results.json"), toda::data::DatasetError);
+  // No row measured its pseudo-labels: no column for them.
+  EXPECT_EQ(table.find("pseudo-labels AP"), std::string::npos) << table;
+
+  // The pseudo-labels' quality: round trip, and a column once a row has it.
+  PseudoLabelQuality q;
+  q.frames = 1980;
+  q.kept_boxes = 28000;
+  q.truth_boxes = 19000;
+  q.mean_ap = 0.625;
+  q.recall = 0.81;
+  q.precision = 0.5;
+  toda.pseudo_label_quality = q;
+  const ResultRow measured = row_from_json(nlohmann::json::parse(to_json(toda).dump()), "<t>");
+  ASSERT_TRUE(measured.pseudo_label_quality);
+  EXPECT_EQ(measured.pseudo_label_quality->frames, 1980u);
+  EXPECT_EQ(measured.pseudo_label_quality->kept_boxes, 28000u);
+  EXPECT_EQ(measured.pseudo_label_quality->truth_boxes, 19000u);
+  EXPECT_DOUBLE_EQ(measured.pseudo_label_quality->mean_ap, 0.625);
+  EXPECT_DOUBLE_EQ(measured.pseudo_label_quality->recall, 0.81);
+  EXPECT_DOUBLE_EQ(measured.pseudo_label_quality->precision, 0.5);
+  EXPECT_FALSE(row_from_json(nlohmann::json::parse(to_json(so).dump()), "<t>").pseudo_label_quality);
+  const std::string with_quality = format_results_table({so, toda});
+  EXPECT_NE(with_quality.find("| 3.25 | 62.5 / 81.0 / 50.0 |"), std::string::npos) << with_quality;
+  EXPECT_NE(with_quality.find("| 0.0% | 40.0 | 50.0 | 0.0 | - | - | - | - |"), std::string::npos) << with_quality;
+  nlohmann::json bad = to_json(toda);
+  bad["pseudo_label_quality"]["mean_ap"] = "high";
+  EXPECT_THROW(row_from_json(bad, "<t>"), toda::data::DatasetError);
 }
 
 }  // namespace

@@ -15,6 +15,7 @@
 #include "model/adversarial_gradient.h"
 #include "model/detection_batch.h"
 #include "experiment_test_support.h"
+#include "worker/stages/pseudo_label_quality.h"
 
 namespace toda::stages {
 namespace {
@@ -189,6 +190,62 @@ TEST_F(PseudoLabelling, ArtifactRoundTripAndTeacherUntouched) {
   Frame moved = frames[0];
   moved.points.xyzi(0, 0) += 1.f;
   EXPECT_THROW(reader.read_for(moved), toda::data::DatasetError);
+}
+
+// The artifact's boxes scored against hidden boxes: themselves score one;
+// hidden boxes the teacher missed lower the recall, pseudo-boxes with no
+// hidden box the precision.
+TEST_F(PseudoLabelling, QualityScoresTheArtifactsBoxesAgainstTheHiddenOnes) {
+  ScratchFolder dir("pseudo_label_quality");
+  const std::string path = dir.path + "/pseudo_labels.todapl";
+  write_pseudo_label_artifact(*model, frames, path, "exp", "teacher.pt");
+  toda::augment::PseudoLabelArtifactReader reader(path);
+  std::vector<std::string> ids;
+  std::vector<std::vector<Box3D>> same;
+  std::size_t kept = 0;
+  for (const Frame& f : frames) {
+    ids.push_back(f.frame_id);
+    std::vector<Box3D> boxes = reader.read(f.frame_id).boxes;
+    for (Box3D& b : boxes) b.num_points = 10;
+    kept += boxes.size();
+    same.push_back(boxes);
+  }
+  ASSERT_GT(kept, 0u);
+  const PseudoLabelQuality perfect = measure_pseudo_label_quality(path, ids, same, {"car"});
+  EXPECT_EQ(perfect.frames, frames.size());
+  EXPECT_EQ(perfect.kept_boxes, kept);
+  EXPECT_NEAR(perfect.mean_ap, 1.0, 1e-9);
+  EXPECT_NEAR(perfect.recall, 1.0, 1e-9);
+  EXPECT_NEAR(perfect.precision, 1.0, 1e-9);
+  // Twice the hidden boxes (each copy 20 m away from every box): the
+  // pseudo-boxes find half of them, all of theirs correct.
+  std::vector<std::vector<Box3D>> doubled = same;
+  for (auto& boxes : doubled) {
+    const std::size_t n = boxes.size();
+    for (std::size_t j = 0; j < n; ++j) {
+      Box3D far = boxes[j];
+      far.center.y() += far.center.y() > 0 ? -20.0 : 20.0;
+      boxes.push_back(far);
+    }
+  }
+  const PseudoLabelQuality half = measure_pseudo_label_quality(path, ids, doubled, {"car"});
+  EXPECT_EQ(half.truth_boxes, 2 * perfect.truth_boxes);
+  EXPECT_LE(half.recall, 0.5 + 1e-9);
+  EXPECT_GT(half.recall, 0.3);
+  EXPECT_NEAR(half.precision, 1.0, 1e-9);
+  // No hidden boxes: nothing found, nothing correct.
+  const PseudoLabelQuality none =
+      measure_pseudo_label_quality(path, ids, std::vector<std::vector<Box3D>>(frames.size()), {"car"});
+  EXPECT_EQ(none.truth_boxes, 0u);
+  EXPECT_NEAR(none.mean_ap, 0.0, 1e-12);
+  EXPECT_NEAR(none.precision, 0.0, 1e-12);
+  EXPECT_THROW(measure_pseudo_label_quality(path, {"a"}, same, {"car"}), std::invalid_argument);
+  EXPECT_THROW(measure_pseudo_label_quality(path, {}, {}, {"car"}), std::invalid_argument);
+  std::vector<std::string> unknown = ids;
+  unknown[0] = "not-in-the-artifact";
+  EXPECT_THROW(measure_pseudo_label_quality(path, unknown, same, {"car"}), toda::data::DatasetError);
+  EXPECT_THROW(measure_pseudo_label_quality(dir.path + "/missing.todapl", ids, same, {"car"}),
+               toda::data::DatasetError);
 }
 
 TEST_F(PseudoLabelling, RejectsBadInput) {

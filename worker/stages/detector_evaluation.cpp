@@ -110,6 +110,8 @@ nlohmann::ordered_json DetectionEvaluation::to_json() const {
     e["kitti_apbev_r11"] = number_or_null(c.kitti_apbev_r11);
     e["num_ground_truth"] = c.num_ground_truth;
     e["num_predictions"] = c.num_predictions;
+    e["max_recall"] = number_or_null(c.max_recall);
+    e["precision_at_max_recall"] = number_or_null(c.precision_at_max_recall);
     cls[c.name] = std::move(e);
   }
   j["classes"] = std::move(cls);
@@ -176,9 +178,12 @@ DetectionEvaluation evaluate_predictions(const std::vector<toda::data::Frame>& f
     gt_results.detections[token] = sample_detections(token, frames[i].boxes, class_names);
     pred_results.detections[token] = sample_detections(token, predictions[i], class_names);
   }
+  nus::DetectionMetricDetails details;
   const nus::DetectionMetrics metrics =
       nus::evaluate_detection(nus::eval_boxes_from_results(gt_results, "ground truth"),
-                              nus::eval_boxes_from_results(pred_results, "predictions"), config);
+                              nus::eval_boxes_from_results(pred_results, "predictions"), config, nullptr, &details);
+  const auto tp_threshold =
+      std::find(config.dist_ths.begin(), config.dist_ths.end(), config.dist_th_tp) - config.dist_ths.begin();
 
   DetectionEvaluation result;
   result.num_frames = frames.size();
@@ -194,6 +199,14 @@ DetectionEvaluation evaluate_predictions(const std::vector<toda::data::Frame>& f
     e.ate = metrics.label_tp_errors[c][0];
     e.ase = metrics.label_tp_errors[c][1];
     e.aoe = metrics.label_tp_errors[c][2];
+    if (c < details.size() && static_cast<std::size_t>(tp_threshold) < details[c].size()) {
+      const nus::DetectionMetricData& md = details[c][static_cast<std::size_t>(tp_threshold)];
+      const int last = md.max_recall_ind();
+      if (md.confidence[static_cast<std::size_t>(last)] != 0) {
+        e.max_recall = md.recall[static_cast<std::size_t>(last)];
+        e.precision_at_max_recall = md.precision[static_cast<std::size_t>(last)];
+      }
+    }
     const double range = config.range_of(detection_names[c]);
 
     // KITTI-style on the same boxes: GT in range with points, every object easy.

@@ -53,6 +53,11 @@ struct ClassEvaluation {
   double kitti_apbev_r11 = 0;
   std::size_t num_ground_truth = 0;      // GT boxes that count (in range, > 0 points)
   std::size_t num_predictions = 0;       // predicted boxes of the class
+  // The operating point of all the predictions at the TP threshold (2 m):
+  // the recall they reach and the precision there (the devkit's curves,
+  // 101 recall points; 0 and 0 when nothing matches).
+  double max_recall = 0;
+  double precision_at_max_recall = 0;
 };
 
 struct DetectionEvaluation {
@@ -67,7 +72,8 @@ struct DetectionEvaluation {
   // {"num_frames", "mean_ap", "nd_score", "classes": {name: {"ap": {"0.5":
   //  .., ...}, "mean_distance_ap", "ate", "ase", "aoe", "kitti_ap3d_r40",
   //  "kitti_apbev_r40", "kitti_ap3d_r11", "kitti_apbev_r11",
-  //  "num_ground_truth", "num_predictions"}}}; NaN as null.
+  //  "num_ground_truth", "num_predictions", "max_recall",
+  //  "precision_at_max_recall"}}}; NaN as null.
   nlohmann::ordered_json to_json() const;
   // A readable table: one row per class.
   std::string format() const;

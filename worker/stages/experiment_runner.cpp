@@ -173,14 +173,17 @@ ExperimentData load_experiment_data(const ExperimentConfig& config, const DataNe
     const std::set<std::string> labelled(data.split.labelled.begin(), data.split.labelled.end());
     auto l = std::make_shared<std::vector<Frame>>();
     auto u = std::make_shared<std::vector<Frame>>();
+    auto truth = std::make_shared<std::vector<std::vector<toda::data::Box3D>>>();
     for (auto& f : frames) {
       if (labelled.count(f.frame_id)) {
         l->push_back(std::move(f));
       } else {
+        truth->push_back(std::move(f.boxes));
         f.boxes.clear();  // unlabelled: its labels never enter training
         u->push_back(std::move(f));
       }
     }
+    data.target_unlabelled_truth = std::move(truth);
     spdlog::info("{}: target train {} labelled ({:g}%, split {}) + {} unlabelled", config.name, l->size(),
                  config.label_fraction * 100, config.label_split_file, u->size());
     data.target_labelled = std::move(l);
@@ -336,6 +339,30 @@ TrainedStage run_targetmix_stage(const ExperimentConfig& config, const Experimen
                            data);
 }
 
+std::optional<PseudoLabelQuality> report_pseudo_label_quality(const ExperimentConfig& config,
+                                                              const ExperimentData& data,
+                                                              const std::string& artifact_path) {
+  const auto& truth = data.target_unlabelled_truth;
+  if (!truth || !data.target_unlabelled || truth->size() != data.target_unlabelled->size()) return std::nullopt;
+  if (std::all_of(truth->begin(), truth->end(), [](const auto& boxes) { return boxes.empty(); }))
+    return std::nullopt;  // the dataset has no boxes for them
+  std::vector<std::string> ids;
+  ids.reserve(data.target_unlabelled->size());
+  for (const Frame& f : *data.target_unlabelled) ids.push_back(f.frame_id);
+  try {
+    const PseudoLabelQuality q =
+        measure_pseudo_label_quality(artifact_path, ids, *truth, detector_config(config).class_names());
+    spdlog::info("{}: pseudo-labels against the unlabelled scans' hidden boxes: AP {:.1f}, recall {:.1f} % at "
+                 "precision {:.1f} % (2 m), {} kept boxes for {} hidden ones over {} frames",
+                 config.name, 100 * q.mean_ap, 100 * q.recall, 100 * q.precision, q.kept_boxes, q.truth_boxes,
+                 q.frames);
+    return q;
+  } catch (const std::exception& e) {  // a report: it never fails the experiment
+    spdlog::warn("{}: pseudo-label quality not measured: {}", config.name, e.what());
+    return std::nullopt;
+  }
+}
+
 PseudoLabelSummary run_pseudo_label_stage(const ExperimentConfig& config, const ExperimentData& data,
                                           const std::string& teacher_checkpoint, const std::string& artifact_path) {
   if (!data.target_unlabelled || data.target_unlabelled->empty()) {
@@ -442,6 +469,7 @@ ResultRow run_experiment(const ExperimentConfig& config, const StageRuntime& run
     });
     if (const auto summary = read_pseudo_label_summary(artifact); summary && summary->frames > 0)
       row.pseudo_boxes_per_frame = static_cast<double>(summary->boxes) / static_cast<double>(summary->frames);
+    row.pseudo_label_quality = report_pseudo_label_quality(config, data, artifact);
   }
   if (config.runs(ExperimentStage::kAdvMix)) {
     model_checkpoint = timed(ExperimentStage::kAdvMix, [&] {

@@ -46,7 +46,11 @@ namespace toda::stages {
 struct ExperimentData {
   FrameList source;               // labelled source scans (stage 1), intensities raw (the pipeline normalises)
   FrameList target_labelled;      // labelled target scans, preprocessed
-  FrameList target_unlabelled;    // the rest of target_train, preprocessed
+  FrameList target_unlabelled;    // the rest of target_train, preprocessed, without their boxes
+  // The boxes the dataset has for target_unlabelled[i] (empty lists when it
+  // has none): read only to report the pseudo-labels' quality
+  // (pseudo_label_quality.h), never by a sample source or a loss.
+  std::shared_ptr<const std::vector<std::vector<toda::data::Box3D>>> target_unlabelled_truth;
   std::vector<toda::data::Frame> target_val;
   toda::augment::LabelSplit split;
 };
@@ -105,6 +109,13 @@ PseudoLabelSummary run_pseudo_label_stage(const ExperimentConfig& config, const 
 // write, other; frames as samples), with the GPU memory high-water mark of
 // `device` ("cpu", "cuda", ...).
 StageProfile pseudo_label_profile(const PseudoLabelSummary& summary, const std::string& device);
+// The artifact's boxes scored against data.target_unlabelled_truth
+// (pseudo_label_quality.h), logged; std::nullopt when the dataset has no
+// boxes for the unlabelled scans or the artifact cannot be scored (a
+// warning: a report never fails the experiment).
+std::optional<PseudoLabelQuality> report_pseudo_label_quality(const ExperimentConfig& config,
+                                                              const ExperimentData& data,
+                                                              const std::string& artifact_path);
 
 // Stage 2: the student starts from teacher_checkpoint; artifact_path is only
 // read when the samples are built here (runtime.samples unset).

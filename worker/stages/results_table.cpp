@@ -1,5 +1,6 @@
 #include "worker/stages/results_table.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -50,6 +51,8 @@ nlohmann::ordered_json to_json(const ResultRow& r) {
           {"kitti_ap3d_r40", number_or_null(r.kitti_ap)},
           {"val_frames", r.val_frames},
           {"pseudo_boxes_per_frame", optional_number(r.pseudo_boxes_per_frame)},
+          {"pseudo_label_quality",
+           r.pseudo_label_quality ? r.pseudo_label_quality->to_json() : nlohmann::ordered_json(nullptr)},
           {"closed_gap_ap", optional_number(r.closed_gap_ap)},
           {"closed_gap_nds", optional_number(r.closed_gap_nds)},
           {"stage_seconds", times},
@@ -72,6 +75,17 @@ ResultRow row_from_json(const nlohmann::json& j, const std::string& where) {
     r.kitti_ap = read_number(j, "kitti_ap3d_r40", where);
     r.val_frames = j.value("val_frames", std::size_t{0});
     r.pseudo_boxes_per_frame = read_optional(j, "pseudo_boxes_per_frame", where);
+    if (j.contains("pseudo_label_quality") && !j.at("pseudo_label_quality").is_null()) {
+      const nlohmann::json& q = j.at("pseudo_label_quality");
+      PseudoLabelQuality p;
+      p.frames = q.at("frames").get<std::size_t>();
+      p.kept_boxes = q.at("kept_boxes").get<std::size_t>();
+      p.truth_boxes = q.at("truth_boxes").get<std::size_t>();
+      p.mean_ap = read_number(q, "mean_ap", where + ": pseudo_label_quality");
+      p.recall = read_number(q, "recall_2m", where + ": pseudo_label_quality");
+      p.precision = read_number(q, "precision_2m", where + ": pseudo_label_quality");
+      r.pseudo_label_quality = p;
+    }
     r.closed_gap_ap = read_optional(j, "closed_gap_ap", where);
     r.closed_gap_nds = read_optional(j, "closed_gap_nds", where);
     if (j.contains("stage_seconds")) {
@@ -112,15 +126,26 @@ void set_closed_gaps(ResultRow& row, const ResultRow& source_only, const ResultR
 }
 
 std::string format_results_table(const std::vector<ResultRow>& rows) {
+  // The pseudo-labels' quality column only when some row measured it.
+  const bool quality =
+      std::any_of(rows.begin(), rows.end(), [](const ResultRow& r) { return r.pseudo_label_quality.has_value(); });
   std::ostringstream s;
-  s << "| run | labels | AP | NDS | KITTI AP_3D R40 | closed gap AP | closed gap NDS | pseudo-boxes / frame | wall s |\n"
-    << "|---|---|---|---|---|---|---|---|---|\n";
+  s << "| run | labels | AP | NDS | KITTI AP_3D R40 | closed gap AP | closed gap NDS | pseudo-boxes / frame | "
+    << (quality ? "pseudo-labels AP / recall / precision (2 m) | " : "") << "wall s |\n"
+    << "|---|---|---|---|---|---|---|---|" << (quality ? "---|" : "") << "---|\n";
   for (const auto& r : rows) {
     s << "| " << r.name << " | " << labels_cell(r.label_fraction) << " | " << fixed_cell(r.ap * 100, 1) << " | "
       << fixed_cell(r.nds * 100, 1) << " | " << fixed_cell(r.kitti_ap * 100, 1) << " | " << gap_cell(r.closed_gap_ap)
       << " | " << gap_cell(r.closed_gap_nds) << " | "
-      << (r.pseudo_boxes_per_frame ? fixed_cell(*r.pseudo_boxes_per_frame, 2) : "-") << " | "
-      << fixed_cell(r.total_seconds, 0) << " |\n";
+      << (r.pseudo_boxes_per_frame ? fixed_cell(*r.pseudo_boxes_per_frame, 2) : "-") << " | ";
+    if (quality) {
+      const auto& q = r.pseudo_label_quality;
+      s << (q ? fixed_cell(q->mean_ap * 100, 1) + " / " + fixed_cell(q->recall * 100, 1) + " / " +
+                    fixed_cell(q->precision * 100, 1)
+              : std::string("-"))
+        << " | ";
+    }
+    s << fixed_cell(r.total_seconds, 0) << " |\n";
   }
   return s.str();
 }

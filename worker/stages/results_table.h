@@ -8,6 +8,9 @@
 //   pseudo-boxes / frame  kept teacher boxes per unlabelled frame (runs
 //              with a pseudo-label stage; unset otherwise): 0 means stage 2
 //              trained on background only
+//   pseudo-labels AP / recall / precision  the kept boxes scored against
+//              the unlabelled scans' hidden boxes (pseudo_label_quality.h;
+//              runs whose dataset has them; the column only when a row has it)
 //   closed gap (value - source_only) / (oracle - source_only), per metric,
 //              when both references are known and the oracle beats
 //              source-only (model/eval/closed_gap.h); unset otherwise.
@@ -22,6 +25,7 @@
 #include <string>
 #include <vector>
 
+#include "worker/stages/pseudo_label_quality.h"
 #include "worker/stages/stage_profile.h"
 
 namespace toda::stages {
@@ -42,6 +46,7 @@ struct ResultRow {
   double kitti_ap = 0;
   std::size_t val_frames = 0;
   std::optional<double> pseudo_boxes_per_frame;
+  std::optional<PseudoLabelQuality> pseudo_label_quality;  // against the unlabelled scans' hidden boxes
   std::optional<double> closed_gap_ap;
   std::optional<double> closed_gap_nds;
   std::vector<StageTime> stage_seconds;
