@@ -168,6 +168,8 @@ int run_up(const UpOptions& o) {
                                   config_root,   "--threads",   std::to_string(o.augmenter_threads)};
     if (w.metrics_port >= 0) argv.insert(argv.end(), {"--metrics-port", std::to_string(w.metrics_port)});
     add_security(argv);
+    // Only the workers' certificate may stream batches.
+    if (credentials) argv.insert(argv.end(), {"--principals", dir + "/certs/principals.yaml"});
     w.argv = argv;
     w.process = std::make_unique<ChildProcess>(argv);
     workers.push_back(std::move(w));

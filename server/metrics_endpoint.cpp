@@ -8,8 +8,12 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cstring>
+#include <fstream>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
@@ -33,15 +37,63 @@ void send_all(int fd, const std::string& data) {
   }
 }
 
-std::string response(const char* status, const std::string& content_type, const std::string& body) {
+std::string response(const char* status, const std::string& content_type, const std::string& body,
+                     const std::string& extra_headers = "") {
   return std::string("HTTP/1.1 ") + status + "\r\nContent-Type: " + content_type +
-         "\r\nContent-Length: " + std::to_string(body.size()) + "\r\nConnection: close\r\n\r\n" + body;
+         "\r\nContent-Length: " + std::to_string(body.size()) + "\r\n" + extra_headers +
+         "Connection: close\r\n\r\n" + body;
+}
+
+std::string trimmed(const std::string& s) {
+  const auto begin = s.find_first_not_of(" \t\r\n");
+  if (begin == std::string::npos) return "";
+  return s.substr(begin, s.find_last_not_of(" \t\r\n") - begin + 1);
+}
+
+// The value of header `name` (case-insensitive), or nullopt.
+std::optional<std::string> header_value(const std::string& request, const std::string& name) {
+  std::size_t at = request.find("\r\n");
+  while (at != std::string::npos && at + 2 < request.size()) {
+    const std::size_t begin = at + 2;
+    const std::size_t end = request.find("\r\n", begin);
+    const std::string line = request.substr(begin, end == std::string::npos ? std::string::npos : end - begin);
+    const std::size_t colon = line.find(':');
+    if (colon == name.size() && std::equal(name.begin(), name.end(), line.begin(), [](char a, char b) {
+          return std::tolower(static_cast<unsigned char>(a)) == std::tolower(static_cast<unsigned char>(b));
+        }))
+      return trimmed(line.substr(colon + 1));
+    at = end;
+  }
+  return std::nullopt;
+}
+
+// Constant time in the length of `expected`.
+bool same_secret(const std::string& given, const std::string& expected) {
+  unsigned char diff = given.size() == expected.size() ? 0 : 1;
+  for (std::size_t i = 0; i < expected.size(); ++i) {
+    diff |= static_cast<unsigned char>(expected[i] ^ (i < given.size() ? given[i] : 0));
+  }
+  return diff == 0;
+}
+
+bool is_loopback_host(const std::string& host) {
+  return host == "localhost" || host == "::1" || host == "[::1]" || host.rfind("127.", 0) == 0;
 }
 
 }  // namespace
 
-MetricsEndpoint::MetricsEndpoint(const std::string& host, int port, std::shared_ptr<prometheus::Registry> registry)
-    : registry_(std::move(registry)) {
+std::string read_metrics_token(const std::string& path) {
+  std::ifstream in(path);
+  std::string line;
+  if (!in || !std::getline(in, line)) throw std::runtime_error("metrics token file " + path + " cannot be read");
+  const std::string token = trimmed(line);
+  if (token.empty()) throw std::runtime_error("metrics token file " + path + " holds no token on its first line");
+  return token;
+}
+
+MetricsEndpoint::MetricsEndpoint(const std::string& host, int port, std::shared_ptr<prometheus::Registry> registry,
+                                 MetricsAccess access)
+    : registry_(std::move(registry)), access_(std::move(access)) {
   const std::string address = host + ":" + std::to_string(port);
   if (port < 0 || port > 65535) throw std::runtime_error("metrics endpoint " + address + ": port out of range");
   addrinfo hints{};
@@ -75,6 +127,11 @@ MetricsEndpoint::MetricsEndpoint(const std::string& host, int port, std::shared_
   }
   ::freeaddrinfo(found);
   if (listen_fd_ < 0) throw std::runtime_error("metrics endpoint " + address + " cannot bind: " + error);
+  if (access_.bearer_token.empty() && !is_loopback_host(host)) {
+    spdlog::warn("metrics endpoint: /metrics on {} answers anyone who reaches it; give a --metrics-token-file or "
+                 "bind a loopback or internal address",
+                 address);
+  }
   thread_ = std::thread([this] { serve(); });
 }
 
@@ -121,6 +178,19 @@ void MetricsEndpoint::answer(int fd) {
   if (path != "/metrics") {
     send_all(fd, response("404 Not Found", "text/plain", "metrics are at /metrics\n"));
     return;
+  }
+  if (!access_.bearer_token.empty()) {
+    const auto authorization = header_value(request, "authorization");
+    constexpr const char* kScheme = "Bearer ";
+    if (!authorization || authorization->rfind(kScheme, 0) != 0) {
+      send_all(fd, response("401 Unauthorized", "text/plain", "a bearer token is required\n",
+                            "WWW-Authenticate: Bearer realm=\"toda metrics\"\r\n"));
+      return;
+    }
+    if (!same_secret(trimmed(authorization->substr(7)), access_.bearer_token)) {
+      send_all(fd, response("403 Forbidden", "text/plain", "wrong bearer token\n"));
+      return;
+    }
   }
   std::ostringstream body;
   prometheus::TextSerializer().Serialize(body, registry_->Collect());

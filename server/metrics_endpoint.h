@@ -10,8 +10,12 @@
 //
 // Guarantees: GET /metrics answers 200 with the registry's current samples;
 // any other path 404, any other method 405; a client that sends nothing is
-// dropped after a short timeout, so it cannot stall later scrapes. The
-// destructor stops the thread and closes the socket.
+// dropped after a short timeout, so it cannot stall later scrapes. With a
+// bearer token (MetricsAccess), a scrape without an "Authorization: Bearer"
+// header gets 401 (with WWW-Authenticate) and one with another token 403,
+// the token compared in constant time; Prometheus sends it with its scrape
+// config's `authorization: {credentials_file: ...}`. The destructor stops
+// the thread and closes the socket.
 #pragma once
 
 #include <prometheus/registry.h>
@@ -23,11 +27,24 @@
 
 namespace toda::server {
 
+// Who may scrape: everyone that reaches the address, or only the holders of
+// a bearer token.
+struct MetricsAccess {
+  std::string bearer_token;  // empty: no token asked for
+};
+
+// The token of a --metrics-token-file: the file's first line without
+// surrounding whitespace. Throws std::runtime_error naming the file when it
+// cannot be read or holds no token.
+std::string read_metrics_token(const std::string& path);
+
 class MetricsEndpoint {
  public:
   // Binds host:port (port 0 picks a free one) and starts serving. Throws
-  // std::runtime_error naming the address when it cannot bind.
-  MetricsEndpoint(const std::string& host, int port, std::shared_ptr<prometheus::Registry> registry);
+  // std::runtime_error naming the address when it cannot bind. Logs a
+  // warning when it serves a non-loopback address without a token.
+  MetricsEndpoint(const std::string& host, int port, std::shared_ptr<prometheus::Registry> registry,
+                  MetricsAccess access = {});
   ~MetricsEndpoint();
   MetricsEndpoint(const MetricsEndpoint&) = delete;
   MetricsEndpoint& operator=(const MetricsEndpoint&) = delete;
@@ -40,6 +57,7 @@ class MetricsEndpoint {
   void answer(int fd);
 
   std::shared_ptr<prometheus::Registry> registry_;
+  MetricsAccess access_;
   int listen_fd_ = -1;
   int port_ = 0;
   std::atomic<bool> stop_{false};

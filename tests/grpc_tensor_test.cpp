@@ -11,6 +11,7 @@
 #include "worker/data_plane_reader.h"
 #include "worker/data_plane_service.h"
 #include "worker/synthetic_scan_source.h"
+#include "server/principals.h"
 #include "worker/tensor_codec.h"
 #include "worker/tensor_wire.h"
 
@@ -126,6 +127,64 @@ TEST_F(DataPlaneTest, RefusesAStartWithNoStepsAfterIt) {
   r.set_start_step(std::numeric_limits<std::int64_t>::max());
   DataPlaneReader reader(rpc::make_channel(host_->target()), r);
   EXPECT_THROW(reader.next(), std::runtime_error);
+}
+
+// The augmenters' data plane with principals: only workers (and admins) stream.
+class DataPlaneAccessTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const std::string yaml =
+        "principals:\n"
+        "  - {name: alice, roles: [user], token_sha256: " + server::sha256_hex("alice-token") + "}\n"
+        "  - {name: gpu1, roles: [worker], token_sha256: " + server::sha256_hex("worker-token") + "}\n"
+        "  - {name: ops, roles: [admin], token_sha256: " + server::sha256_hex("admin-token") + "}\n";
+    DataPlaneOptions options;
+    options.experiment_id = "exp";
+    options.access = std::make_shared<server::AccessPolicy>(
+        server::AccessPolicy{server::PrincipalDirectory::parse(yaml, "test principals")});
+    source_ = std::make_shared<SyntheticScanSource>(SyntheticScanOptions{});
+    service_ = std::make_unique<DataPlaneService>(options, source_);
+    host_ = std::make_unique<rpc::RpcHost>(rpc::RpcHostOptions{}, std::vector<grpc::Service*>{service_.get()});
+  }
+  // The stream's status after reading it to the end, and the chunks read.
+  grpc::Status stream(const std::string& token, int* chunks) {
+    rpc::TransportSecurity security;
+    security.bearer_token = token;
+    auto stub = v1::DataPlane::NewStub(rpc::make_channel(host_->target(), security));
+    v1::StreamBatchesRequest r;
+    r.set_experiment_id("exp");
+    r.set_world_size(1);
+    r.set_num_steps(1);
+    grpc::ClientContext context;
+    context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
+    auto reader = stub->StreamBatches(&context, r);
+    v1::BatchChunk chunk;
+    *chunks = 0;
+    while (reader->Read(&chunk)) ++*chunks;
+    return reader->Finish();
+  }
+  std::shared_ptr<SyntheticScanSource> source_;
+  std::unique_ptr<DataPlaneService> service_;
+  std::unique_ptr<rpc::RpcHost> host_;
+};
+
+TEST_F(DataPlaneAccessTest, ServesWorkersAndRefusesUsers) {
+  int chunks = 0;
+  const auto user = stream("alice-token", &chunks);
+  EXPECT_EQ(user.error_code(), grpc::StatusCode::PERMISSION_DENIED) << user.error_message();
+  EXPECT_NE(user.error_message().find("alice"), std::string::npos) << user.error_message();
+  EXPECT_EQ(chunks, 0);
+  const auto anonymous = stream("", &chunks);
+  EXPECT_EQ(anonymous.error_code(), grpc::StatusCode::UNAUTHENTICATED) << anonymous.error_message();
+  EXPECT_EQ(chunks, 0);
+  const auto unknown = stream("guessed-token", &chunks);
+  EXPECT_EQ(unknown.error_code(), grpc::StatusCode::UNAUTHENTICATED) << unknown.error_message();
+  const auto worker = stream("worker-token", &chunks);
+  EXPECT_TRUE(worker.ok()) << worker.error_message();
+  EXPECT_GT(chunks, 0);
+  const auto admin = stream("admin-token", &chunks);
+  EXPECT_TRUE(admin.ok()) << admin.error_message();
+  EXPECT_GT(chunks, 0);
 }
 
 TEST(BatchChunks, AssemblyRejectsPartsThatDoNotConcatenate) {

@@ -8,6 +8,8 @@
 
 #include "augment/data/dataset.h"
 #include "proto/rpc_host.h"
+#include "server/access_control.h"
+#include "server/metrics_endpoint.h"
 #include "server/scheduler.h"
 #include "worker/augmenter_data_plane.h"
 #include "worker/contract_batch_source.h"
@@ -141,7 +143,15 @@ void run_assignment(WorkerSession& session, const v1::Assignment& a, const Augme
 
 int run_augment_worker(const AugmentWorkerOptions& o) {
   AugmenterMetrics metrics;
-  AugmenterDataPlane plane(&metrics, o.max_chunk_bytes, o.build_ahead);
+  std::shared_ptr<const server::AccessPolicy> access;
+  try {
+    if (!o.principals_file.empty())
+      access = std::make_shared<server::AccessPolicy>(server::AccessPolicy{server::PrincipalDirectory::load(o.principals_file)});
+  } catch (const std::exception& e) {
+    spdlog::error("augmenter: {}", e.what());
+    return 1;
+  }
+  AugmenterDataPlane plane(&metrics, o.max_chunk_bytes, o.build_ahead, access);
   rpc::RpcHostOptions host_options;
   host_options.address = o.host + ":" + std::to_string(o.data_port);
   host_options.health_service_names = {"toda.v1.DataPlane"};
@@ -149,6 +159,9 @@ int run_augment_worker(const AugmentWorkerOptions& o) {
   // a stream: batches are training data.
   if (host_options.security.tls_server() && host_options.security.tls_client()) {
     host_options.client_certificates = rpc::ClientCertificates::kRequired;
+    if (!access)
+      spdlog::warn("augmenter: any certificate the cluster CA signed may stream batches; give --principals "
+                   "(the coordinator's file) to serve only worker principals");
   }
   std::unique_ptr<rpc::RpcHost> host;
   WorkerRegistration registration;
@@ -160,9 +173,11 @@ int run_augment_worker(const AugmentWorkerOptions& o) {
     host = std::make_unique<rpc::RpcHost>(host_options, std::vector<grpc::Service*>{&plane});
     registration.data_address = host->target();
     if (o.metrics_port >= 0) {
-      const int port = metrics.exported.expose(o.host, o.metrics_port);
-      registration.metrics_address = o.host + ":" + std::to_string(port);
-      spdlog::info("augmenter: metrics on http://{}/metrics", registration.metrics_address);
+      const std::string token = o.metrics_token_file.empty() ? "" : server::read_metrics_token(o.metrics_token_file);
+      const int port = metrics.exported.expose(o.metrics_host, o.metrics_port, token);
+      registration.metrics_address = metrics_address(o.metrics_host, o.host, port);
+      spdlog::info("augmenter: metrics on http://{}/metrics{}", registration.metrics_address,
+                   o.metrics_token_file.empty() ? "" : " (bearer token required)");
     }
     spdlog::info("augmenter: data plane on {}", registration.data_address);
     session = std::make_unique<WorkerSession>(o.coordinator, registration);

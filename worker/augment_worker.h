@@ -27,6 +27,11 @@ struct AugmentWorkerOptions {
   std::string host = "127.0.0.1";   // address trainers reach this worker by
   int data_port = 0;                // DataPlane port (0: any free port)
   int metrics_port = -1;            // /metrics: -1 none, 0 any free port
+  std::string metrics_host = "127.0.0.1";  // address /metrics binds (0.0.0.0: every interface)
+  std::string metrics_token_file;   // scrapes must send this file's bearer token
+  // The coordinator's principals file: only `worker` principals may stream
+  // (worker/data_plane_access.h). Empty: any caller the transport admits.
+  std::string principals_file;
   std::string config_root = "configs/experiments";
   int threads = 1;                  // builders per batch
   int build_ahead = 8;              // batches built beyond the one being sent (a stream block's steps)

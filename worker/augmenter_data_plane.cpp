@@ -9,13 +9,15 @@
 #include <stdexcept>
 #include <thread>
 
+#include "worker/data_plane_access.h"
 #include "worker/data_plane_service.h"
 #include "worker/frame_batch_codec.h"
 
 namespace toda::worker {
 
-AugmenterDataPlane::AugmenterDataPlane(AugmenterMetrics* metrics, std::int64_t max_chunk_bytes, int build_ahead)
-    : metrics_(metrics), max_chunk_bytes_(max_chunk_bytes), build_ahead_(build_ahead) {
+AugmenterDataPlane::AugmenterDataPlane(AugmenterMetrics* metrics, std::int64_t max_chunk_bytes, int build_ahead,
+                                       std::shared_ptr<const server::AccessPolicy> access)
+    : metrics_(metrics), max_chunk_bytes_(max_chunk_bytes), build_ahead_(build_ahead), access_(std::move(access)) {
   if (max_chunk_bytes_ <= 0) throw std::invalid_argument("augmenter data plane: max_chunk_bytes must be > 0");
   if (build_ahead_ < 1) throw std::invalid_argument("augmenter data plane: build_ahead must be >= 1");
 }
@@ -48,6 +50,7 @@ bool AugmenterDataPlane::sent_all() const {
 
 grpc::Status AugmenterDataPlane::StreamBatches(grpc::ServerContext* context, const v1::StreamBatchesRequest* request,
                                                grpc::ServerWriter<v1::BatchChunk>* writer) {
+  if (auto refused = check_data_plane_caller(*context, access_); !refused.ok()) return refused;
   const std::string peer = rpc::peer_host(context->peer());
   const auto slot = streams_.try_open(peer);
   if (!slot)

@@ -14,6 +14,8 @@
 // - Back-pressure: at most `build_ahead` batches are built beyond the one
 //   being written; gRPC flow control blocks the writer while the trainer is
 //   behind, and the builder then waits too.
+// - With principals, only a `worker` (or admin) principal is served
+//   (data_plane_access.h): PERMISSION_DENIED / UNAUTHENTICATED otherwise.
 // - One peer host holds at most kMaxStreamsPerPeerHost streams open at
 //   once; a further one gets RESOURCE_EXHAUSTED (a trainer opens a few).
 // - sent_all() tells when every served rank has been sent, at least once,
@@ -31,6 +33,7 @@
 
 #include "proto/open_stream_limit.h"
 #include "toda/v1/data_plane.grpc.pb.h"
+#include "server/access_control.h"
 #include "worker/contract_batch_source.h"
 #include "worker/data_plane_request.h"
 #include "worker/streamed_sample_source.h"
@@ -56,7 +59,9 @@ class AugmenterDataPlane final : public v1::DataPlane::Service {
  public:
   static constexpr int kMaxStreamsPerPeerHost = 64;
 
-  AugmenterDataPlane(AugmenterMetrics* metrics, std::int64_t max_chunk_bytes = 4 << 20, int build_ahead = 2);
+  // `access`: who may stream (data_plane_access.h); null serves every caller.
+  AugmenterDataPlane(AugmenterMetrics* metrics, std::int64_t max_chunk_bytes = 4 << 20, int build_ahead = 2,
+                     std::shared_ptr<const server::AccessPolicy> access = nullptr);
 
   void serve(ServedStage stage);
   void clear();
@@ -70,6 +75,7 @@ class AugmenterDataPlane final : public v1::DataPlane::Service {
   AugmenterMetrics* metrics_;
   std::int64_t max_chunk_bytes_;
   int build_ahead_;
+  std::shared_ptr<const server::AccessPolicy> access_;
   mutable std::mutex mutex_;
   std::shared_ptr<const ServedStage> stage_;
   std::map<int, std::set<std::int64_t>> sent_;  // rank -> steps sent

@@ -6,6 +6,7 @@
 #include <map>
 #include <stdexcept>
 
+#include "worker/data_plane_access.h"
 #include "worker/data_plane_request.h"
 #include "worker/tensor_codec.h"
 
@@ -20,6 +21,7 @@ DataPlaneService::DataPlaneService(DataPlaneOptions options, std::shared_ptr<con
 grpc::Status DataPlaneService::StreamBatches(grpc::ServerContext* context,
                                              const v1::StreamBatchesRequest* request,
                                              grpc::ServerWriter<v1::BatchChunk>* writer) {
+  if (auto refused = check_data_plane_caller(*context, options_.access); !refused.ok()) return refused;
   StreamScope scope;
   scope.experiment_id = options_.experiment_id;
   scope.default_num_steps = options_.default_num_steps;

@@ -7,6 +7,7 @@
 #include <memory>
 #include <string>
 
+#include "server/access_control.h"
 #include "toda/v1/data_plane.grpc.pb.h"
 #include "worker/batch_source.h"
 
@@ -16,6 +17,8 @@ struct DataPlaneOptions {
   std::string experiment_id;           // requests for other experiments are refused
   std::int64_t max_chunk_bytes = 4 << 20;  // tensor bytes per chunk (a tensor is split along dim 0)
   std::int64_t default_num_steps = 0;      // steps sent when a request asks for 0 (until stage end)
+  // Who may stream (data_plane_access.h); null serves every caller.
+  std::shared_ptr<const server::AccessPolicy> access;
 };
 
 class DataPlaneService final : public v1::DataPlane::Service {

@@ -24,6 +24,7 @@
 #include "augment/data/zip_integrity.h"
 #include "model/step_timeline.h"
 #include "model/synced_batch_norm.h"
+#include "server/metrics_endpoint.h"
 #include "worker/failure_class.h"
 #include "worker/process_group.h"
 #include "worker/service_stage.h"
@@ -486,9 +487,16 @@ int run_trainer_worker(const TrainerWorkerOptions& o) {
   registration.resources.set_gpus(torch::cuda::is_available() ? 1 : 0);
   registration.resources.set_cpus(static_cast<int>(std::thread::hardware_concurrency()));
   if (o.metrics_port >= 0) {
-    const int port = metrics.exported.expose(o.host, o.metrics_port);
-    registration.metrics_address = o.host + ":" + std::to_string(port);
-    spdlog::info("trainer: metrics on http://{}/metrics", registration.metrics_address);
+    try {
+      const std::string token = o.metrics_token_file.empty() ? "" : server::read_metrics_token(o.metrics_token_file);
+      const int port = metrics.exported.expose(o.metrics_host, o.metrics_port, token);
+      registration.metrics_address = metrics_address(o.metrics_host, o.host, port);
+    } catch (const std::exception& e) {
+      spdlog::error("trainer: {}", e.what());
+      return 1;
+    }
+    spdlog::info("trainer: metrics on http://{}/metrics{}", registration.metrics_address,
+                 o.metrics_token_file.empty() ? "" : " (bearer token required)");
   }
   std::unique_ptr<WorkerSession> session;
   try {

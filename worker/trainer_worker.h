@@ -36,6 +36,8 @@ struct TrainerWorkerOptions {
   std::string coordinator = "127.0.0.1:50051";
   std::string host = "127.0.0.1";        // address peers reach this worker by
   int metrics_port = -1;                 // /metrics: -1 none, 0 any free port
+  std::string metrics_host = "127.0.0.1";  // address /metrics binds (0.0.0.0: every interface)
+  std::string metrics_token_file;        // scrapes must send this file's bearer token
   std::string config_root = "configs/experiments";  // relative paths of configs resolve here
   int cuda_device = 0;                   // the GPU of this worker when the config's device is cuda
   bool check_parameters = false;

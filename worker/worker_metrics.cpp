@@ -31,11 +31,17 @@ prometheus::Histogram::BucketBoundaries seconds_buckets() {
 
 }  // namespace
 
+std::string metrics_address(const std::string& metrics_host, const std::string& host, int port) {
+  const bool wildcard = metrics_host.empty() || metrics_host == "0.0.0.0" || metrics_host == "::" ||
+                        metrics_host == "[::]";
+  return (wildcard ? host : metrics_host) + ":" + std::to_string(port);
+}
+
 MetricsExport::MetricsExport() : registry_(std::make_shared<prometheus::Registry>()) {}
 MetricsExport::~MetricsExport() = default;
 
-int MetricsExport::expose(const std::string& host, int port) {
-  endpoint_ = std::make_unique<server::MetricsEndpoint>(host, port, registry_);
+int MetricsExport::expose(const std::string& host, int port, const std::string& bearer_token) {
+  endpoint_ = std::make_unique<server::MetricsEndpoint>(host, port, registry_, server::MetricsAccess{bearer_token});
   return endpoint_->port();
 }
 

@@ -39,6 +39,11 @@ class MetricsEndpoint;
 
 namespace toda::worker {
 
+// host:port of a /metrics endpoint bound to `metrics_host` for the
+// coordinator's records: a wildcard address (0.0.0.0, ::, empty) is named by
+// `host`, the worker's address.
+std::string metrics_address(const std::string& metrics_host, const std::string& host, int port);
+
 // A registry and its optional /metrics endpoint.
 class MetricsExport {
  public:
@@ -47,8 +52,9 @@ class MetricsExport {
   MetricsExport(const MetricsExport&) = delete;
   MetricsExport& operator=(const MetricsExport&) = delete;
   // Serves /metrics on host:port (0 picks a free port); returns the port.
-  // Throws std::runtime_error when it cannot bind.
-  int expose(const std::string& host, int port);
+  // A non-empty `bearer_token` is required of every scrape
+  // (server/metrics_endpoint.h). Throws std::runtime_error when it cannot bind.
+  int expose(const std::string& host, int port, const std::string& bearer_token = "");
   // The exposition text, as a scrape returns it.
   std::string text() const;
   prometheus::Registry& registry() { return *registry_; }

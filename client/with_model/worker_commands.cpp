@@ -74,6 +74,10 @@ void add_worker_commands(CLI::App& app, int& exit_code) {
   t->add_option("--host", trainer->host, "Address other workers reach this one by");
   t->add_option("--metrics-port", trainer->metrics_port, "Serve /metrics on this port (0: any free port)")
       ->check(CLI::Range(0, 65535));
+  t->add_option("--metrics-host", trainer->metrics_host, "Address /metrics binds (0.0.0.0: every interface)")
+      ->capture_default_str();
+  t->add_option("--metrics-token-file", trainer->metrics_token_file,
+                "Require this file's bearer token of every /metrics scrape");
   t->add_option("--config-root", trainer->config_root, "Folder the experiment configs' relative paths resolve in");
   t->add_option("--cuda-device", trainer->cuda_device, "GPU index for configs with device: cuda")
       ->check(CLI::Range(0, 63));
@@ -111,6 +115,12 @@ void add_worker_commands(CLI::App& app, int& exit_code) {
       ->check(CLI::Range(0, 65535));
   a->add_option("--metrics-port", augmenter->metrics_port, "Serve /metrics on this port (0: any free port)")
       ->check(CLI::Range(0, 65535));
+  a->add_option("--metrics-host", augmenter->metrics_host, "Address /metrics binds (0.0.0.0: every interface)")
+      ->capture_default_str();
+  a->add_option("--metrics-token-file", augmenter->metrics_token_file,
+                "Require this file's bearer token of every /metrics scrape");
+  a->add_option("--principals", augmenter->principals_file,
+                "The coordinator's principals file: stream only to principals with the worker role");
   a->add_option("--config-root", augmenter->config_root, "Folder the experiment configs' relative paths resolve in");
   a->add_option("--threads", augmenter->threads, "Threads building each batch")->check(CLI::Range(1, 256));
   a->add_option("--max-assignments", augmenter->max_assignments, "Exit after this many assignments (0: never)")

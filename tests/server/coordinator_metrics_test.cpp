@@ -7,6 +7,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <fstream>
 #include <regex>
 
 #include "server/metrics_endpoint.h"
@@ -142,6 +143,40 @@ TEST(MetricsEndpoint, AnswersOnlyMetricsAndSurvivesASilentClient) {
     EXPECT_NE(std::string(e.what()).find("127.0.0.1:" + std::to_string(endpoint.port())), std::string::npos);
   }
   EXPECT_THROW(MetricsEndpoint("no-such-host.invalid", 0, registry), std::runtime_error);
+}
+
+TEST(MetricsEndpoint, WithATokenAnswersOnlyScrapesThatSendIt) {
+  auto registry = std::make_shared<prometheus::Registry>();
+  prometheus::BuildCounter().Name("toda_test_total").Help("test").Register(*registry).Add({}).Increment(3);
+  ScratchDir dir("metrics_token");
+  const std::string token_file = dir.path + "/metrics.token";
+  std::ofstream(token_file) << "  s3cret-Token \n";
+  const std::string token = read_metrics_token(token_file);
+  EXPECT_EQ(token, "s3cret-Token");
+  MetricsEndpoint endpoint("127.0.0.1", 0, registry, MetricsAccess{token});
+  const auto scrape = [&](const std::string& headers) {
+    return http_request(endpoint.port(), "GET /metrics HTTP/1.0\r\nHost: 127.0.0.1\r\n" + headers + "\r\n");
+  };
+  const std::string anonymous = scrape("");
+  EXPECT_EQ(anonymous.rfind("HTTP/1.1 401", 0), 0u) << anonymous;
+  EXPECT_NE(anonymous.find("WWW-Authenticate: Bearer"), std::string::npos);
+  EXPECT_EQ(anonymous.find("toda_test_total"), std::string::npos);
+  for (const char* other_scheme : {"Basic dXNlcjpwYXNz", "Bearer", "s3cret-Token"}) {
+    const std::string refused = scrape(std::string("Authorization: ") + other_scheme + "\r\n");
+    EXPECT_EQ(refused.rfind("HTTP/1.1 401", 0), 0u) << other_scheme << ": " << refused;
+  }
+  for (const char* wrong : {"s3cret-Toke", "s3cret-Tokenn", "S3CRET-TOKEN", "x"}) {
+    const std::string refused = scrape(std::string("Authorization: Bearer ") + wrong + "\r\n");
+    EXPECT_EQ(refused.rfind("HTTP/1.1 403", 0), 0u) << wrong << ": " << refused;
+    EXPECT_EQ(refused.find("toda_test_total"), std::string::npos);
+  }
+  const std::string served = scrape("authorization: Bearer s3cret-Token\r\n");  // header names are case-insensitive
+  EXPECT_EQ(served.rfind("HTTP/1.1 200", 0), 0u) << served;
+  EXPECT_NE(served.find("toda_test_total 3"), std::string::npos);
+  // Without a token file's token nothing is served at all.
+  std::ofstream(dir.path + "/empty.token") << "\n";
+  EXPECT_THROW(read_metrics_token(dir.path + "/empty.token"), std::runtime_error);
+  EXPECT_THROW(read_metrics_token(dir.path + "/missing.token"), std::runtime_error);
 }
 
 }  // namespace

@@ -7,9 +7,11 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <limits>
 #include <thread>
 
 #include "proto/rpc_host.h"
+#include "server/principals.h"
 #include "worker/augmenter_data_plane.h"
 #include "worker/contract_batch_source.h"
 #include "worker/data_plane_service.h"
@@ -395,10 +397,51 @@ TEST(AugmenterDataPlane, RefusesRequestsOutsideItsStage) {
   EXPECT_EQ(code("exp-1", 1, 4, 0, 3), grpc::StatusCode::INVALID_ARGUMENT);  // another world
   EXPECT_EQ(code("exp-1", 1, 2, 2, 5), grpc::StatusCode::OK);                // clamped to the stage's 3 steps
   EXPECT_EQ(code("exp-1", 1, 2, 3, 1), grpc::StatusCode::INVALID_ARGUMENT);  // starts past them
+  // Extreme steps are refused without overflowing (total - start_step did).
+  EXPECT_EQ(code("exp-1", 1, 2, std::numeric_limits<std::int64_t>::min(), 1), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(code("exp-1", 1, 2, std::numeric_limits<std::int64_t>::max(), 1), grpc::StatusCode::INVALID_ARGUMENT);
   for (int i = 0; i < 100 && !a.plane.sent_all(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
   EXPECT_TRUE(a.plane.sent_all());
   a.plane.clear();
   EXPECT_EQ(code("exp-1", 1, 2, 0, 3), grpc::StatusCode::UNAVAILABLE);
+}
+
+TEST(AugmenterDataPlane, WithPrincipalsStreamsOnlyToWorkers) {
+  const std::string yaml = "principals:\n"
+                           "  - {name: alice, roles: [user], token_sha256: " + server::sha256_hex("alice-token") + "}\n"
+                           "  - {name: gpu1, roles: [worker], token_sha256: " + server::sha256_hex("worker-token") + "}\n";
+  AugmenterMetrics metrics;
+  AugmenterDataPlane plane(&metrics, 4 << 20, 2,
+                           std::make_shared<server::AccessPolicy>(
+                               server::AccessPolicy{server::PrincipalDirectory::parse(yaml, "test principals")}));
+  rpc::RpcHost host(rpc::RpcHostOptions{}, std::vector<grpc::Service*>{&plane});
+  plane.serve({"exp-1", 2, {{1, 0, 1}}, 2, 0,
+               std::make_shared<ContractBatchSource>(std::make_shared<KeyedSource>(12, false), contract(4, 1, 1))});
+  const auto stream = [&](const std::string& token, int* chunks) {
+    rpc::TransportSecurity security;
+    security.bearer_token = token;
+    auto stub = v1::DataPlane::NewStub(rpc::make_channel(host.target(), security));
+    v1::StreamBatchesRequest r;
+    r.set_experiment_id("exp-1");
+    r.set_rank(1);
+    r.set_world_size(2);
+    r.set_num_steps(1);
+    grpc::ClientContext context;
+    auto reader = stub->StreamBatches(&context, r);
+    v1::BatchChunk chunk;
+    *chunks = 0;
+    while (reader->Read(&chunk)) ++*chunks;
+    return reader->Finish();
+  };
+  int chunks = 0;
+  const auto user = stream("alice-token", &chunks);
+  EXPECT_EQ(user.error_code(), grpc::StatusCode::PERMISSION_DENIED) << user.error_message();
+  EXPECT_EQ(chunks, 0);
+  EXPECT_EQ(stream("", &chunks).error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_EQ(chunks, 0);
+  const auto worker = stream("worker-token", &chunks);
+  EXPECT_TRUE(worker.ok()) << worker.error_message();
+  EXPECT_GT(chunks, 0);
 }
 
 }  // namespace
