@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "augment/data/dataset.h"
+#include "augment/yaml_position.h"
 
 namespace toda::augment {
 namespace {
@@ -16,23 +17,6 @@ using toda::data::synth::YamlFields;
 std::string parent_of(const std::string& path) {
   const std::string parent = std::filesystem::path(path).parent_path().string();
   return parent.empty() ? "." : parent;
-}
-
-// A copy of `node` whose scalars and keys carry no position: a node merged
-// in from a base file is not on any line of the file errors name.
-YAML::Node without_position(const YAML::Node& node) {
-  if (node.IsScalar()) return YAML::Node(node.Scalar());
-  if (node.IsSequence()) {
-    YAML::Node out(YAML::NodeType::Sequence);
-    for (const auto& item : node) out.push_back(without_position(item));
-    return out;
-  }
-  if (node.IsMap()) {
-    YAML::Node out(YAML::NodeType::Map);
-    for (const auto& kv : node) out[kv.first.Scalar()] = without_position(kv.second);
-    return out;
-  }
-  return node;
 }
 
 // `child` over `base`: maps merge key by key, anything else replaces. The

@@ -9,6 +9,7 @@
 
 #include "augment/data/dataset.h"
 #include "augment/experiment_schema.h"
+#include "augment/yaml_position.h"
 #include "server/experiment_state.h"
 
 namespace toda::server {
@@ -61,23 +62,6 @@ bool is_index(const std::string& s) {
          std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isdigit(c) != 0; });
 }
 
-// A copy of `node` whose scalars have no position (an override's value is
-// not on any line of the file).
-YAML::Node without_position(const YAML::Node& node) {
-  if (node.IsScalar()) return YAML::Node(node.Scalar());
-  if (node.IsSequence()) {
-    YAML::Node out(YAML::NodeType::Sequence);
-    for (const auto& item : node) out.push_back(without_position(item));
-    return out;
-  }
-  if (node.IsMap()) {
-    YAML::Node out(YAML::NodeType::Map);
-    for (const auto& kv : node) out[kv.first.Scalar()] = without_position(kv.second);
-    return out;
-  }
-  return node;
-}
-
 // Sets root[key path] = value, creating maps on the way.
 void apply_override(YAML::Node& root, const std::string& override_text, bool without_marks = false) {
   const auto eq = override_text.find('=');
@@ -108,7 +92,7 @@ void apply_override(YAML::Node& root, const std::string& override_text, bool wit
     throw ConfigError(key, "value '" + text + "' is not YAML: " + e.msg);
   }
   if (value.IsNull() && text.find_first_not_of(" \t") == std::string::npos) value = YAML::Node("");
-  if (without_marks) value = without_position(value);
+  if (without_marks) value = toda::augment::without_position(value);
 
   YAML::Node current = root;
   std::string walked;
