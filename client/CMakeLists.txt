@@ -14,6 +14,19 @@ target_link_libraries(toda_client
   PRIVATE OpenSSL::Crypto toda_warnings)
 
 file(GLOB TODA_CLIENT_MODEL_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/with_model/*.cpp")
-add_executable(toda toda_main.cpp local_cluster.cpp ${TODA_CLIENT_MODEL_SOURCES})
+# `toda version`: client/build_info.h, defined by a source written at every
+# build (only when the commit or the settings changed: then `toda` relinks).
+set(TODA_BUILD_INFO_SOURCE "${CMAKE_BINARY_DIR}/generated/toda_build_info.cpp")
+add_custom_target(toda_build_info
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DOUT=${TODA_BUILD_INFO_SOURCE}
+          -DVERSION=${PROJECT_VERSION} -DBUILD_TYPE=${CMAKE_BUILD_TYPE}
+          "-DCOMPILER=${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}"
+          -DTORCH_VERSION=${TODA_TORCH_VERSION} -DCUDA=${TODA_WITH_CUDA}
+          -P ${CMAKE_SOURCE_DIR}/cmake/WriteBuildInfo.cmake
+  BYPRODUCTS ${TODA_BUILD_INFO_SOURCE}
+  COMMENT "toda build info"
+  VERBATIM)
+add_executable(toda toda_main.cpp local_cluster.cpp ${TODA_CLIENT_MODEL_SOURCES} ${TODA_BUILD_INFO_SOURCE})
+add_dependencies(toda toda_build_info)
 target_link_libraries(toda PRIVATE toda_client toda_server toda_worker CLI11::CLI11 toda_warnings)
 set_target_properties(toda PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")

@@ -4,14 +4,18 @@
 #include <spdlog/spdlog.h>
 
 #include <exception>
+#include <iostream>
+#include <nlohmann/json.hpp>
 
 #include "client/augment_command.h"
+#include "client/build_info.h"
 #include "client/certs_command.h"
 #include "client/control_commands.h"
 #include "client/data_commands.h"
 #include "client/eval_commands.h"
 #include "client/local_cluster.h"
 #include "client/synth_command.h"
+#include "client/unknown_command.h"
 #include "client/viz_command.h"
 #include "client/curve_plot_command.h"
 #include "client/with_model/detect_command.h"
@@ -62,8 +66,30 @@ int main(int argc, char** argv) {
   toda::client::add_fraction_plot_command(*app.get_subcommand("plot"), exit_code);
   toda::client::add_cluster_commands(app, exit_code);
 
+  bool version_json = false;
+  auto* version = app.add_subcommand("version", "Print this binary's version, commit, build type, compiler and LibTorch");
+  version->add_flag("--json", version_json, "Print JSON");
+
+  if (const auto unknown = toda::client::check_command_name(app, argc, argv)) {
+    std::cerr << *unknown << "\n";
+    return static_cast<int>(CLI::ExitCodes::ExtrasError);
+  }
   CLI11_PARSE(app, argc, argv);
   try {
+    if (*version) {
+      const toda::client::BuildInfo b = toda::client::build_info();
+      if (version_json) {
+        std::cout << nlohmann::ordered_json{{"version", b.version}, {"commit", b.commit},
+                                            {"build_type", b.build_type}, {"compiler", b.compiler},
+                                            {"torch", b.torch_version}, {"cuda", b.cuda}}
+                         .dump()
+                  << "\n";
+      } else {
+        std::cout << "toda " << b.version << " (commit " << b.commit << ", " << b.build_type << ", " << b.compiler
+                  << ", LibTorch " << b.torch_version << ", CUDA " << b.cuda << ")\n";
+      }
+      return 0;
+    }
     if (*demo) return toda::client::run_local_cluster(cluster);
     if (*trainer_cmd) return toda::client::run_trainer_process(trainer);
   } catch (const std::exception& e) {

@@ -86,6 +86,12 @@ endforeach()
 add_test(NAME local_cluster_demo COMMAND "${CMAKE_BINARY_DIR}/bin/toda" demo --trainers 2 --steps 12 --timeout 240)
 set_tests_properties(local_cluster_demo PROPERTIES TIMEOUT 300)
 
+# `toda version` names the commit; an unknown command says so, with the
+# closest known one.
+add_test(NAME cli_basics_check
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/scripts/cli_basics_check.sh" "${CMAKE_BINARY_DIR}/bin/toda" "${CMAKE_SOURCE_DIR}")
+set_tests_properties(cli_basics_check PROPERTIES TIMEOUT 60)
+
 # `toda synth` -> native formats -> `toda data info` and the nuScenes devkit.
 set(_toda_venv_python "${CMAKE_SOURCE_DIR}/.venv/bin/python")
 if(NOT EXISTS "${_toda_venv_python}")

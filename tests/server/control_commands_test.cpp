@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "client/certs_command.h"
+#include "client/unknown_command.h"
 #include "server/rendezvous.h"
 #include "server_test_support.h"
 
@@ -73,6 +74,39 @@ class ControlCommandsTest : public ::testing::Test {
   std::string address_;
   std::string config_;
 };
+
+TEST(UnknownCommand, NamesTheWordAndTheClosestCommand) {
+  EXPECT_EQ(edit_distance("", ""), 0u);
+  EXPECT_EQ(edit_distance("logs", "logz"), 1u);
+  EXPECT_EQ(edit_distance("sybmit", "submit"), 1u);
+  EXPECT_EQ(edit_distance("kitten", "sitting"), 3u);
+  EXPECT_EQ(edit_distance("abc", ""), 3u);
+  const std::vector<std::string> names{"submit", "status", "list", "logs", "watch"};
+  EXPECT_EQ(closest_command("sybmit", names), "submit");
+  EXPECT_EQ(closest_command("lsit", names), std::nullopt);  // a swap is 2 edits, over the limit of 1 for 4 letters
+  EXPECT_EQ(closest_command("stauts", names), "status");
+  EXPECT_EQ(closest_command("zzzzzz", names), std::nullopt);
+
+  CLI::App app{"t"};
+  app.add_subcommand("submit", "s");
+  app.add_subcommand("status", "s");
+  app.add_subcommand("trainer", "internal")->group("");
+  auto check = [&](std::vector<const char*> args) {
+    args.insert(args.begin(), "toda");
+    return check_command_name(app, static_cast<int>(args.size()), args.data());
+  };
+  EXPECT_EQ(check({}), std::nullopt);
+  EXPECT_EQ(check({"--help"}), std::nullopt);
+  EXPECT_EQ(check({"status", "exp-1"}), std::nullopt);
+  EXPECT_EQ(check({"trainer"}), std::nullopt);  // internal, but a command
+  const auto typo = check({"sybmit", "x.yaml"});
+  ASSERT_TRUE(typo);
+  EXPECT_NE(typo->find("unknown command 'sybmit'"), std::string::npos) << *typo;
+  EXPECT_NE(typo->find("Did you mean 'submit'?"), std::string::npos) << *typo;
+  const auto internal = check({"trainr"});  // internal commands are never suggested
+  ASSERT_TRUE(internal);
+  EXPECT_EQ(internal->find("Did you mean"), std::string::npos) << *internal;
+}
 
 TEST(ControlCommandsUnreachable, ExitCodeTwoWithOneLineFast) {
   const int port = server::pick_free_port();  // nothing listens there
