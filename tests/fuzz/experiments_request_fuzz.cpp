@@ -32,10 +32,12 @@ void write_seeds(const std::string& dir) {
   submit.set_config_yaml(toda::fuzz::kFuzzConfig);
   toda::fuzz::write_seed(dir, "submit", 0, submit);
   submit.set_name("named run");
-  submit.set_idempotency_key("fuzz-1");
+  submit.set_idempotency_key("fuzz-3");
   submit.add_overrides("seed=4");
   submit.add_overrides("service.trainers=2");
   toda::fuzz::write_seed(dir, "submit-overrides", 0, submit);
+  submit.set_idempotency_key("fuzz-1");  // alice's experiment, another config: ALREADY_EXISTS
+  toda::fuzz::write_seed(dir, "submit-key-reused", 0, submit);
   v1::SubmitExperimentRequest paths;
   paths.set_config_yaml(
       "name: paths\nmodel: ../models/tiny.yaml\noutput_dir: /etc/x\n"

@@ -15,6 +15,7 @@
 // its assignment), bob's exp-000002 queued. A crash therefore reproduces from
 // its input alone in most cases; rerun with -runs=1 on the artifact.
 //
+// TODA_FUZZ_VERBOSE=1: print every request's outcome.
 // TODA_FUZZ_WRITE_SEEDS=DIR: write the target's seed corpus (valid requests
 // against that state) into DIR and exit.
 #pragma once
@@ -123,16 +124,22 @@ inline FuzzCluster& cluster_for_input() {
 
 // A refusal the service turns into its status is expected; INTERNAL, or any
 // other exception (which handle_rpc logs and answers INTERNAL), is a bug.
+// TODA_FUZZ_VERBOSE=1 prints each request's outcome (to see how far a seed
+// gets).
 template <typename Body>
 void expect_clean_outcome(const char* method, Body&& body) {
+  static const bool verbose = std::getenv("TODA_FUZZ_VERBOSE") != nullptr;
   try {
     body();
+    if (verbose) std::fprintf(stderr, "%s: OK\n", method);
   } catch (const server::CoordinatorError& e) {
+    if (verbose) std::fprintf(stderr, "%s: code %d: %s\n", method, static_cast<int>(e.code()), e.what());
     if (e.code() == grpc::StatusCode::INTERNAL) {
       std::fprintf(stderr, "%s: INTERNAL: %s\n", method, e.what());
       std::abort();
     }
-  } catch (const std::invalid_argument&) {
+  } catch (const std::invalid_argument& e) {
+    if (verbose) std::fprintf(stderr, "%s: invalid argument: %s\n", method, e.what());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: unexpected exception (the service answers INTERNAL): %s\n", method, e.what());
     std::abort();
