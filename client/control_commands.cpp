@@ -454,6 +454,7 @@ struct CoordinatorCommandOptions {
   std::vector<std::string> data_roots;
   std::string config_root;
   std::string metrics_host;
+  std::string metrics_token_file;
   int max_watches = 16;
   std::int64_t restart_grace_ms = 30000;
   bool no_backfill = false;
@@ -470,6 +471,7 @@ int run_coordinator(const CoordinatorCommandOptions& o) {
   options.coordinator.scheduler.backfill = !o.no_backfill;
   options.metrics_port = o.metrics_port;
   options.metrics_host = o.metrics_host;
+  options.metrics_token_file = o.metrics_token_file;
   options.security = transport_security(o.security);
   options.principals_file = o.principals;
   options.max_watches_per_caller = o.max_watches;
@@ -505,6 +507,9 @@ void add_control_commands(CLI::App& app, int& exit_code) {
         ->capture_default_str();
     cmd->add_flag("--no-backfill", o->no_backfill, "Strict first-come-first-served scheduling");
     cmd->add_option("--metrics-host", o->metrics_host, "Address /metrics binds (default: the --listen host)");
+    cmd->add_option("--metrics-token-file", o->metrics_token_file,
+                    "File whose first line is the bearer token every /metrics scrape must send")
+        ->check(CLI::ExistingFile);
     cmd->add_option("--principals", o->principals, "Principals file: callers, their tokens or certificates, roles")
         ->envname("TODA_PRINCIPALS");
     cmd->add_option("--data-root", o->data_roots,

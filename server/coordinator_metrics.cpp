@@ -95,8 +95,8 @@ void CoordinatorMetrics::observe_rpc(const std::string& method, grpc::StatusCode
   rpc_requests_.Add({{"method", method}, {"code", rpc::status_code_name(code)}}).Increment();
 }
 
-int CoordinatorMetrics::expose(const std::string& host, int port) {
-  endpoint_ = std::make_unique<MetricsEndpoint>(host, port, registry_);
+int CoordinatorMetrics::expose(const std::string& host, int port, const MetricsAccess& access) {
+  endpoint_ = std::make_unique<MetricsEndpoint>(host, port, registry_, access);
   return endpoint_->port();
 }
 

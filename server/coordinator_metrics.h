@@ -25,12 +25,12 @@
 #include <string>
 #include <utility>
 
+#include "server/metrics_endpoint.h"
 #include "toda/v1/experiments.pb.h"
 #include "toda/v1/workers.pb.h"
 
 namespace toda::server {
 
-class MetricsEndpoint;
 
 class CoordinatorMetrics {
  public:
@@ -45,9 +45,10 @@ class CoordinatorMetrics {
   void observe_rpc(const std::string& method, grpc::StatusCode code, double seconds);
 
   // Serves /metrics on host:port over HTTP (port 0 picks a free one; see
-  // metrics_endpoint.h) and returns the bound port. Throws
-  // std::runtime_error when it cannot bind.
-  int expose(const std::string& host, int port);
+  // metrics_endpoint.h), to the holders of access's token when it has one,
+  // and returns the bound port. Throws std::runtime_error when it cannot
+  // bind.
+  int expose(const std::string& host, int port, const MetricsAccess& access = {});
   // The exposition text, as a scrape would return it.
   std::string text() const;
 

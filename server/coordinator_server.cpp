@@ -43,7 +43,9 @@ CoordinatorServer::CoordinatorServer(const CoordinatorServerOptions& options)
       workers_(std::make_unique<WorkersService>(*coordinator_, metrics_.get(), *access_)) {
   if (options.metrics_port >= 0) {
     const std::string host = options.metrics_host.empty() ? host_of(options.listen) : options.metrics_host;
-    metrics_port_ = metrics_->expose(host, options.metrics_port);
+    MetricsAccess access;
+    if (!options.metrics_token_file.empty()) access.bearer_token = read_metrics_token(options.metrics_token_file);
+    metrics_port_ = metrics_->expose(host, options.metrics_port, access);
   }
   rpc::RpcHostOptions rpc_options;
   rpc_options.address = options.listen;

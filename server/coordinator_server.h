@@ -33,6 +33,9 @@ struct CoordinatorServerOptions {
   int metrics_port = -1;
   // Address it binds; empty means the host of `listen`.
   std::string metrics_host;
+  // A file whose first line is the bearer token every scrape of /metrics
+  // must send (metrics_endpoint.h); empty: none asked for.
+  std::string metrics_token_file;
   // Largest gRPC message either way; larger ones fail with RESOURCE_EXHAUSTED.
   int max_message_bytes = 4 << 20;
   // TLS for the gRPC port (transport_security.h); the process default

@@ -117,6 +117,32 @@ TEST(CoordinatorMetrics, ScrapedFromARunningCoordinator) {
   EXPECT_GT(toda_samples, 14);
 }
 
+// `toda coordinator --metrics-token-file`: the coordinator's own /metrics
+// answers only scrapes that send the file's token.
+TEST(CoordinatorMetrics, ACoordinatorWithATokenFileServesOnlyItsHolders) {
+  ScratchDir dir("metrics_coordinator_token");
+  const std::string token_file = dir.path + "/metrics.token";
+  std::ofstream(token_file) << "coordinator-scrape-token\n";
+  auto options = loopback_options(dir);
+  options.metrics_port = 0;
+  options.metrics_token_file = token_file;
+  CoordinatorServer server(options);
+  ASSERT_GT(server.metrics_port(), 0);
+  const auto scrape = [&](const std::string& headers) {
+    return http_request(server.metrics_port(), "GET /metrics HTTP/1.0\r\nHost: 127.0.0.1\r\n" + headers + "\r\n");
+  };
+  EXPECT_NE(scrape("").find("401"), std::string::npos);
+  EXPECT_NE(scrape("Authorization: Bearer not-it\r\n").find("403"), std::string::npos);
+  const std::string served = scrape("Authorization: Bearer coordinator-scrape-token\r\n");
+  EXPECT_NE(served.find("200 OK"), std::string::npos) << served.substr(0, 200);
+  EXPECT_NE(served.find("toda_experiments{state=\"queued\"}"), std::string::npos);
+  // A token file that cannot be read stops the coordinator from starting.
+  auto broken = loopback_options(dir);
+  broken.metrics_port = 0;
+  broken.metrics_token_file = dir.path + "/missing.token";
+  EXPECT_THROW(CoordinatorServer{broken}, std::runtime_error);
+}
+
 TEST(MetricsEndpoint, AnswersOnlyMetricsAndSurvivesASilentClient) {
   auto registry = std::make_shared<prometheus::Registry>();
   prometheus::BuildCounter().Name("toda_test_total").Help("test").Register(*registry).Add({}).Increment(3);
