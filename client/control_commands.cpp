@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -105,6 +106,22 @@ std::string age_text(std::int64_t unix_ms) {
   if (unix_ms <= 0) return "-";
   return duration_text(static_cast<double>(now_ms() - unix_ms) / 1000.0) + " ago";
 }
+
+// "2026-12-20T05:40:12.345Z"; "-" for 0 (not yet).
+std::string utc_text(std::int64_t unix_ms) {
+  if (unix_ms <= 0) return "-";
+  const std::time_t seconds = static_cast<std::time_t>(unix_ms / 1000);
+  std::tm tm{};
+  gmtime_r(&seconds, &tm);
+  char buffer[32];
+  std::strftime(buffer, sizeof(buffer), "%Y-%m-%dT%H:%M:%S", &tm);
+  char millis[8];
+  std::snprintf(millis, sizeof(millis), ".%03dZ", static_cast<int>(unix_ms % 1000));
+  return std::string(buffer) + millis;
+}
+
+// A time as the commands print it: absolute UTC with --utc, else its age.
+std::string time_text(std::int64_t unix_ms, bool utc) { return utc ? utc_text(unix_ms) : age_text(unix_ms); }
 
 const char* attempt_text(v1::AttemptStatus s) {
   switch (s) {
@@ -224,6 +241,7 @@ struct ListOptions {
   ControlOptions common;
   std::vector<std::string> states;
   int limit = 50;
+  bool utc = false;
 };
 
 int run_list(const ListOptions& o) {
@@ -257,7 +275,8 @@ int run_list(const ListOptions& o) {
     rows.push_back({e.id(), e.name(), e.owner().empty() ? "-" : e.owner(), server::state_name(e.state()),
                     server::stage_name(e.current_stage()),
                     "g" + std::to_string(e.generation()) + " " + attempt_text(e.attempt_status()),
-                    e.has_progress() && !done ? step_text(e.progress(), false) : "-", age_text(e.updated_unix_ms())});
+                    e.has_progress() && !done ? step_text(e.progress(), false) : "-",
+                    time_text(e.updated_unix_ms(), o.utc)});
   }
   print_table(rows);
   return 0;
@@ -268,15 +287,10 @@ struct IdOptions {
   std::string id;
   std::string reason;
   bool profile = false;  // results: the stage profiles instead of the table
+  bool utc = false;      // absolute UTC times instead of ages
 };
 
-int run_status(const IdOptions& o) {
-  auto client = connect(o.common);
-  const auto e = client->get(o.id);
-  if (o.common.json) {
-    std::cout << to_json(e) << "\n";
-    return 0;
-  }
+void print_status(const v1::Experiment& e, bool utc) {
   std::cout << e.id() << "  " << e.name() << "\n";
   std::cout << "  state      " << server::state_name(e.state()) << "  (stage " << server::stage_name(e.current_stage())
             << ", attempt g" << e.generation() << " " << attempt_text(e.attempt_status()) << ")\n";
@@ -293,8 +307,46 @@ int run_status(const IdOptions& o) {
     for (const auto& s : e.overrides()) all += (all.empty() ? "" : ", ") + s;
     std::cout << "  overrides  " << all << "\n";
   }
-  std::cout << "  created    " << age_text(e.created_unix_ms()) << ", updated " << age_text(e.updated_unix_ms())
-            << "\n";
+  std::cout << "  created    " << time_text(e.created_unix_ms(), utc) << ", updated "
+            << time_text(e.updated_unix_ms(), utc) << "\n";
+}
+
+int run_status(const IdOptions& o) {
+  auto client = connect(o.common);
+  const auto e = client->get(o.id);
+  if (o.common.json) {
+    std::cout << to_json(e) << "\n";
+    return 0;
+  }
+  print_status(e, o.utc);
+  return 0;
+}
+
+// status, then what a bug report or a rerun needs: every attempt's times in
+// UTC, the idempotency key, and the effective config (the submitted YAML
+// with the overrides applied), as the workers received it.
+int run_describe(const IdOptions& o) {
+  auto client = connect(o.common);
+  const auto e = client->get(o.id);
+  if (o.common.json) {
+    std::cout << to_json(e) << "\n";
+    return 0;
+  }
+  print_status(e, /*utc=*/true);
+  if (!e.idempotency_key().empty()) std::cout << "  idempotency key  " << e.idempotency_key() << "\n";
+  if (e.attempts_size() > 0) {
+    std::vector<std::vector<std::string>> rows = {{"  ATTEMPT", "STATUS", "FROM STEP", "CREATED", "STARTED", "ENDED"}};
+    for (const auto& a : e.attempts()) {
+      rows.push_back({"  " + std::string(server::stage_name(a.stage())) + " g" + std::to_string(a.generation()),
+                      attempt_text(a.status()), std::to_string(a.start_step()), utc_text(a.created_unix_ms()),
+                      utc_text(a.started_unix_ms()), utc_text(a.ended_unix_ms())});
+    }
+    print_table(rows);
+  }
+  std::cout << "config (as the workers receive it: the submitted YAML with the overrides applied):\n";
+  std::istringstream lines(e.config_yaml());
+  std::string line;
+  while (std::getline(lines, line)) std::cout << "  " << line << "\n";
   return 0;
 }
 
@@ -545,6 +597,7 @@ void add_control_commands(CLI::App& app, int& exit_code) {
     auto* cmd = app.add_subcommand("list", "List experiments, newest first");
     cmd->add_option("--state", o->states, "Only these states (repeatable): QUEUED, TARGETMIX, ..., CANCELLED");
     cmd->add_option("--limit", o->limit, "At most this many")->check(CLI::Range(1, 100000))->capture_default_str();
+    cmd->add_flag("--utc", o->utc, "Absolute UTC times instead of ages");
     add_common(cmd, o->common);
     cmd->callback([o, &exit_code] { exit_code = guarded("list", [&] { return run_list(*o); }); });
   }
@@ -552,8 +605,17 @@ void add_control_commands(CLI::App& app, int& exit_code) {
     auto o = std::make_shared<IdOptions>();
     auto* cmd = app.add_subcommand("status", "Show one experiment");
     cmd->add_option("id", o->id, "Experiment id")->required();
+    cmd->add_flag("--utc", o->utc, "Absolute UTC times instead of ages");
     add_common(cmd, o->common);
     cmd->callback([o, &exit_code] { exit_code = guarded("status", [&] { return run_status(*o); }); });
+  }
+  {
+    auto o = std::make_shared<IdOptions>();
+    auto* cmd = app.add_subcommand(
+        "describe", "Everything about one experiment: status, every attempt's times (UTC), the effective config");
+    cmd->add_option("id", o->id, "Experiment id")->required();
+    add_common(cmd, o->common);
+    cmd->callback([o, &exit_code] { exit_code = guarded("describe", [&] { return run_describe(*o); }); });
   }
   {
     auto o = std::make_shared<IdOptions>();

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -162,11 +163,40 @@ TEST_F(ControlCommandsTest, SubmitListStatusCancel) {
   EXPECT_EQ(run.code, 1);
   EXPECT_NE(run.err.find("NOT_FOUND"), std::string::npos) << run.err;
 
+  // Absolute times: today's UTC date, ISO 8601.
+  const std::time_t now = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&now, &tm);
+  char today[16];
+  std::strftime(today, sizeof(today), "%Y-%m-%dT", &tm);
+  run = ctl({"status", "exp-000001", "--utc"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_NE(run.out.find(std::string("created    ") + today), std::string::npos) << run.out;
+  EXPECT_EQ(run.out.find(" ago"), std::string::npos) << run.out;
+  run = ctl({"list", "--utc"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_NE(run.out.find(today), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("Z\n"), std::string::npos) << run.out;
+
   run = ctl({"cancel", "exp-000001", "--reason", "typo"});
   ASSERT_EQ(run.code, 0) << run.err;
   EXPECT_EQ(run.out, "exp-000001  CANCELLED\n");
   run = ctl({"status", "exp-000001"});
   EXPECT_NE(run.out.find("attempts   evaluate g0 cancelled: typo\n"), std::string::npos) << run.out;
+  // describe: the status, the attempt's times, and the effective config
+  // with the override in it.
+  run = ctl({"describe", "exp-000001"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_NE(run.out.find("exp-000001  cli-test"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("evaluate g0"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("cancelled"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find(std::string("created    ") + today), std::string::npos) << run.out;
+  const std::size_t config_at = run.out.find("config (as the workers receive it");
+  ASSERT_NE(config_at, std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("seed: 6", config_at), std::string::npos) << run.out;
+  run = ctl({"describe", "exp-000404"});
+  EXPECT_EQ(run.code, 1);
+  EXPECT_NE(run.err.find("NOT_FOUND"), std::string::npos) << run.err;
   run = ctl({"cancel", "exp-000001"});
   EXPECT_EQ(run.code, 1);
   EXPECT_NE(run.err.find("FAILED_PRECONDITION"), std::string::npos) << run.err;
