@@ -10,6 +10,7 @@
 #include "client/augment_command.h"
 #include "client/build_info.h"
 #include "client/certs_command.h"
+#include "client/completion_command.h"
 #include "client/control_commands.h"
 #include "client/data_commands.h"
 #include "client/eval_commands.h"
@@ -65,6 +66,7 @@ int main(int argc, char** argv) {
   toda::client::add_plot_commands(app, exit_code);
   toda::client::add_fraction_plot_command(*app.get_subcommand("plot"), exit_code);
   toda::client::add_cluster_commands(app, exit_code);
+  toda::client::add_completion_command(app, exit_code);
 
   bool version_json = false;
   auto* version = app.add_subcommand("version", "Print this binary's version, commit, build type, compiler and LibTorch");

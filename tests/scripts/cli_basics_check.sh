@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# `toda version` names the commit the binary was built from, and an unknown
+# `toda version` names the commit the binary was built from; an unknown
 # command says so (exit 109, CLI11's code for extra arguments) with the
-# closest known command, instead of CLI11's "A subcommand is required".
+# closest known command, instead of CLI11's "A subcommand is required";
+# `toda completion bash` completes commands, nested commands and options.
 #   cli_basics_check.sh TODA SOURCE_DIR
 set -euo pipefail
 TODA="$1"
@@ -31,6 +32,23 @@ msg="$("$TODA" qqqqqqqq 2>&1)"; rc=$?
 set -e
 [[ $rc -eq 109 && "$msg" == *"unknown command 'qqqqqqqq'"* && "$msg" != *"Did you mean"* ]] ||
   fail "toda qqqqqqqq exited $rc and said '$msg'"
+# Shell completion from the command tree: commands, nested commands, options.
+comp() {
+  bash -c 'source <("$0" completion bash); COMP_WORDS=("${@:1}"); COMP_CWORD=$((${#COMP_WORDS[@]} - 1));
+           COMPREPLY=(); _toda; echo "${COMPREPLY[*]}"' "$TODA" "$@"
+}
+[[ "$(comp toda sub)" == "submit" ]] || fail "completion of 'toda sub': '$(comp toda sub)'"
+[[ " $(comp toda "") " == *" describe "* && " $(comp toda "") " != *" trainer "* ]] ||
+  fail "completion of 'toda ': '$(comp toda "")'"
+[[ "$(comp toda plot cu)" == "curve" ]] || fail "completion of 'toda plot cu': '$(comp toda plot cu)'"
+[[ " $(comp toda status --u) " == *" --utc "* ]] || fail "completion of 'toda status --u': '$(comp toda status --u)'"
+[[ " $(comp toda plot curve --) " == *" --log "* ]] || fail "completion of 'toda plot curve --'"
+[[ "$("$TODA" completion zsh)" == *bashcompinit* ]] || fail "toda completion zsh has no bashcompinit"
+set +e
+"$TODA" completion fish > /dev/null 2>&1; rc=$?
+set -e
+[[ $rc -ne 0 ]] || fail "toda completion fish succeeded"
+
 "$TODA" --help > /dev/null || fail "toda --help failed"
 "$TODA" status --help > /dev/null || fail "toda status --help failed"
 echo "cli_basics_check: ok"
