@@ -1,5 +1,7 @@
 #include "client/completion_command.h"
 
+#include "client/unknown_command.h"
+
 #include <iostream>
 #include <memory>
 #include <stdexcept>
@@ -7,13 +9,6 @@
 
 namespace toda::client {
 namespace {
-
-std::vector<const CLI::App*> public_subcommands(const CLI::App& app) {
-  std::vector<const CLI::App*> out;
-  for (const CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; }))
-    if (!sub->get_group().empty()) out.push_back(sub);
-  return out;
-}
 
 std::string joined_names(const std::vector<const CLI::App*>& subs) {
   std::string out;
@@ -39,7 +34,7 @@ std::string option_words(const CLI::App& app) {
 // One `case` arm per command path ("submit", "data info"): its nested
 // commands or its options.
 void case_arms(const CLI::App& app, const std::string& path, std::string& out) {
-  const auto subs = public_subcommands(app);
+  const auto subs = public_commands(app);
   const std::string words = subs.empty() ? option_words(app) : joined_names(subs);
   out += "    \"" + path + "\") words=\"" + words + "\";;\n";
   for (const CLI::App* s : subs) case_arms(*s, path.empty() ? s->get_name() : path + " " + s->get_name(), out);

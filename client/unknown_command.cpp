@@ -5,6 +5,13 @@
 
 namespace toda::client {
 
+std::vector<const CLI::App*> public_commands(const CLI::App& app) {
+  std::vector<const CLI::App*> out;
+  for (const CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; }))
+    if (!sub->get_group().empty()) out.push_back(sub);
+  return out;
+}
+
 std::size_t edit_distance(const std::string& a, const std::string& b) {
   std::vector<std::size_t> row(b.size() + 1);
   std::iota(row.begin(), row.end(), std::size_t{0});
@@ -38,13 +45,10 @@ std::optional<std::string> check_command_name(const CLI::App& app, int argc, con
   if (argc < 2) return std::nullopt;
   const std::string word = argv[1];
   if (word.empty() || word[0] == '-') return std::nullopt;
-  std::vector<std::string> names;
-  for (const CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; })) {
-    if (sub->get_group().empty()) continue;  // internal commands are not suggested
-    names.push_back(sub->get_name());
-  }
   for (const CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; }))
-    if (sub->check_name(word)) return std::nullopt;
+    if (sub->check_name(word)) return std::nullopt;  // internal ones too
+  std::vector<std::string> names;  // internal commands are not suggested
+  for (const CLI::App* sub : public_commands(app)) names.push_back(sub->get_name());
   std::string message = "toda: unknown command '" + word + "'.";
   if (const auto near = closest_command(word, names)) message += " Did you mean '" + *near + "'?";
   return message + " (toda --help lists the commands)";

@@ -14,6 +14,10 @@
 
 namespace toda::client {
 
+// The app's commands a user may type: every direct subcommand but the
+// internal ones (those in the empty group).
+std::vector<const CLI::App*> public_commands(const CLI::App& app);
+
 // Levenshtein distance (insert, delete, substitute; each 1).
 std::size_t edit_distance(const std::string& a, const std::string& b);
 
