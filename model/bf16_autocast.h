@@ -2,6 +2,13 @@
 // device is CUDA (the training step, prediction, benchmarks). The previous
 // autocast state comes back at the end of the scope, also on exceptions;
 // the outermost scope clears autocast's cast cache.
+//
+// Bf16CastCacheScope: keeps that cast cache alive over a pass of forwards
+// with frozen weights (evaluation, pseudo-labelling, `toda detect`), so that
+// each weight is cast to bf16 once per pass instead of once per forward. At
+// batch 1 the per-forward casts cost more than bf16 saves. It enables no
+// autocast itself; only the Bf16Autocast scopes inside it do. Never hold one
+// across an optimizer step: the cached copies would be of the old weights.
 #pragma once
 
 #include <ATen/autocast_mode.h>
@@ -32,6 +39,21 @@ class Bf16Autocast {
   bool active_;
   bool was_enabled_ = false;
   at::ScalarType was_dtype_ = at::kBFloat16;
+};
+
+class Bf16CastCacheScope {
+ public:
+  Bf16CastCacheScope(bool enable, const c10::Device& device) : active_(enable && device.is_cuda()) {
+    if (active_) at::autocast::increment_nesting();
+  }
+  ~Bf16CastCacheScope() {
+    if (active_ && at::autocast::decrement_nesting() == 0) at::autocast::clear_cache();
+  }
+  Bf16CastCacheScope(const Bf16CastCacheScope&) = delete;
+  Bf16CastCacheScope& operator=(const Bf16CastCacheScope&) = delete;
+
+ private:
+  bool active_;
 };
 
 }  // namespace toda::model

@@ -18,7 +18,11 @@
 // points dropped, intensity normalised, cropped to the model's range):
 //  1. end to end: make_detection_batch + predict_boxes per frame, timed on
 //     the host clock with no synchronisation inside (the boxes' copy to the
-//     host ends each frame); p50 / p99 over --frames frames after --warmup;
+//     host ends each frame); p50 / p99 over --frames frames after --warmup.
+//     The pass holds a Bf16CastCacheScope, as predict_frames does over a
+//     split, so the weights are cast to bf16 once; in bf16 a second pass
+//     without it (every frame re-casts every weight, as before) gives the
+//     ratio of the two in the same run ("e2e_recast_ms_*");
 //  2. the breakdown: the same work split into its phases, with the device
 //     synchronised (torch::cuda::synchronize) before and after every phase,
 //     so each phase's time is its own (the sum is higher than the end-to-end
@@ -288,27 +292,41 @@ int main(int argc, char** argv) try {
     return inputs[static_cast<std::size_t>(i) % inputs.size()];
   };
 
-  // Pass 1: end to end, what predict_frames does per batch, no sync inside.
-  std::vector<double> e2e_ms;
+  // Pass 1: end to end, what predict_frames does per batch, no sync inside;
+  // with the weights cast once for the pass (cast_once) or per frame.
   std::vector<double> boxes_per_frame;
   std::vector<std::vector<data::Box3D>> reference(inputs.size());
-  for (int i = 0; i < args.warmup + args.frames; ++i) {
-    if (cuda) torch::cuda::synchronize();
-    const auto t0 = Clock::now();
-    const model::DetectionBatch batch = model::make_detection_batch(input_of(i), class_names);
-    std::vector<std::vector<data::Box3D>> boxes = model::predict_boxes(*net, batch, bf16);
-    const double dt = ms_since(t0);
-    if (i < args.warmup) continue;
-    e2e_ms.push_back(dt);
-    boxes_per_frame.push_back(static_cast<double>(boxes[0].size()));
-    reference[static_cast<std::size_t>(i) % inputs.size()] = std::move(boxes[0]);
-  }
+  int recast_mismatches = 0;
+  const auto end_to_end = [&](bool cast_once, bool keep_reference) {
+    std::vector<double> ms;
+    const model::Bf16CastCacheScope cast_cache(bf16 && cast_once, net->device());
+    for (int i = 0; i < args.warmup + args.frames; ++i) {
+      if (cuda) torch::cuda::synchronize();
+      const auto t0 = Clock::now();
+      const model::DetectionBatch batch = model::make_detection_batch(input_of(i), class_names);
+      std::vector<std::vector<data::Box3D>> boxes = model::predict_boxes(*net, batch, bf16);
+      const double dt = ms_since(t0);
+      if (i < args.warmup) continue;
+      ms.push_back(dt);
+      std::vector<data::Box3D>& ref = reference[static_cast<std::size_t>(i) % inputs.size()];
+      if (keep_reference) {
+        boxes_per_frame.push_back(static_cast<double>(boxes[0].size()));
+        ref = std::move(boxes[0]);
+      } else if (!same_boxes(boxes[0], ref)) {
+        ++recast_mismatches;
+      }
+    }
+    return ms;
+  };
+  const std::vector<double> e2e_ms = end_to_end(true, true);
+  const std::vector<double> e2e_recast_ms = bf16 ? end_to_end(false, false) : std::vector<double>{};
 
   // Pass 2: the breakdown, synchronised between phases.
   std::vector<double> phase_ms[kPhases];
   std::vector<double> pillars, candidates, breakdown_total;
   int mismatches = 0;
   if (args.breakdown) {
+    const model::Bf16CastCacheScope cast_cache(bf16, net->device());  // as pass 1
     for (int i = 0; i < args.warmup + args.frames; ++i) {
       BreakdownFrame f = run_phases(*net, input_of(i), class_names, cuda, bf16);
       if (i < args.warmup) continue;
@@ -345,6 +363,14 @@ int main(int argc, char** argv) try {
                 e2e_p50, e2e_p99, mean_of(e2e_ms), 1e3 / mean_of(e2e_ms), mean_of(boxes_per_frame),
                 *std::max_element(boxes_per_frame.begin(), boxes_per_frame.end()));
   json += buf;
+  if (!e2e_recast_ms.empty()) {
+    std::snprintf(buf, sizeof buf,
+                  ", \"e2e_recast_ms_p50\": %.3f, \"e2e_recast_ms_p99\": %.3f, \"cast_once_speedup_p50\": %.3f, "
+                  "\"recast_boxes_mismatch\": %d",
+                  pct(e2e_recast_ms, 0.5), pct(e2e_recast_ms, 0.99), pct(e2e_recast_ms, 0.5) / e2e_p50,
+                  recast_mismatches);
+    json += buf;
+  }
   if (args.breakdown) {
     std::snprintf(buf, sizeof buf,
                   ", \"breakdown_synced\": true, \"breakdown_sum_ms_p50\": %.3f, \"pillars_per_frame\": %.0f, "
@@ -372,6 +398,12 @@ int main(int argc, char** argv) try {
                toda::bench::to_string(size), points_per_frame);
   std::fprintf(stderr, "end to end (no sync inside), %d frames: p50 %.3f ms  p99 %.3f ms  (%.1f frames/s), %.1f boxes/frame\n",
                args.frames, e2e_p50, e2e_p99, 1e3 / mean_of(e2e_ms), mean_of(boxes_per_frame));
+  if (!e2e_recast_ms.empty())
+    std::fprintf(stderr,
+                 "  weights re-cast every frame (no cast cache): p50 %.3f ms  p99 %.3f ms; cast once is %.2fx; boxes "
+                 "differ on %d frame(s)\n",
+                 pct(e2e_recast_ms, 0.5), pct(e2e_recast_ms, 0.99), pct(e2e_recast_ms, 0.5) / e2e_p50,
+                 recast_mismatches);
   if (args.breakdown) {
     std::fprintf(stderr, "breakdown (device synchronised around every phase, separate pass):\n");
     std::fprintf(stderr, "  %-42s %10s %10s\n", "phase", "p50 ms", "p99 ms");

@@ -1,12 +1,13 @@
 // Training steps and prediction helpers: a step lowers the loss on a fixed
 // batch and follows the one-cycle schedule; predictions come back per frame
 // as Box3D; modes and autocast state are restored; on CUDA the bf16 step
-// trains too.
+// trains too, and a cast-cache scope casts the weights to bf16 once per pass.
 #include "model/detector_training.h"
 
 #include <ATen/Context.h>
 #include <ATen/Parallel.h>
 #include <ATen/autocast_mode.h>
+#include <ATen/record_function.h>
 #include <ATen/ops/cat.h>
 #include <ATen/ops/full.h>
 #include <ATen/ops/mm.h>
@@ -16,6 +17,7 @@
 #include <gtest/gtest.h>
 #include <torch/cuda.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <stdexcept>
@@ -23,6 +25,7 @@
 #include <string>
 #include <vector>
 
+#include "model/bf16_autocast.h"
 #include "small_detector_config.h"
 
 namespace toda::model {
@@ -339,6 +342,67 @@ TEST(TrainStepCuda, Bf16StepTrainsAndLeavesAutocastOff) {
   EXPECT_NE(losses[0], first32);
   EXPECT_NEAR(losses[0], first32, 0.05 * first32);
   EXPECT_LT(losses.back(), 0.8 * losses.front());
+}
+
+// Counts the dtype/device copies (aten::_to_copy) the dispatcher runs on this
+// thread while it lives.
+class CopyCounter {
+ public:
+  CopyCounter() {
+    handle_ = at::addThreadLocalCallback(
+        at::RecordFunctionCallback([](const at::RecordFunction& fn) -> std::unique_ptr<at::ObserverContext> {
+          if (std::string(fn.name()) == "aten::_to_copy") ++copies();
+          return nullptr;
+        }).scopes({at::RecordScope::FUNCTION}));
+  }
+  ~CopyCounter() { at::removeCallback(handle_); }
+  static std::atomic<int>& copies() {
+    static std::atomic<int> n{0};
+    return n;
+  }
+
+ private:
+  at::CallbackHandle handle_;
+};
+
+TEST(PredictCuda, CastCacheScopeCastsTheWeightsOncePerPassAndChangesNoBox) {
+  if (!torch::cuda::is_available()) GTEST_SKIP() << "no CUDA device on this machine";
+  at::manual_seed(0);
+  CenterPoint model(small_config());
+  model->to(at::kCUDA);
+  const DetectionBatch batch = fixed_batch();
+  int weights = 0;  // the conv and linear weights autocast casts to bf16
+  for (const at::Tensor& p : model->parameters()) weights += p.dim() >= 2 ? 1 : 0;
+  ASSERT_GT(weights, 5);
+  const CopyCounter counter;
+  const auto copies_of_one_predict = [&](std::vector<std::vector<toda::data::Box3D>>& boxes) {
+    const int before = CopyCounter::copies().load();
+    boxes = predict_boxes(*model, batch, /*bf16_autocast=*/true);
+    return CopyCounter::copies().load() - before;
+  };
+  std::vector<std::vector<toda::data::Box3D>> plain, first, second, after;
+  const int plain_copies = copies_of_one_predict(plain);
+  int first_copies = 0, second_copies = 0;
+  {
+    const Bf16CastCacheScope cast_once(true, model->device());
+    first_copies = copies_of_one_predict(first);
+    second_copies = copies_of_one_predict(second);
+  }
+  const int after_copies = copies_of_one_predict(after);
+  EXPECT_EQ(first_copies, plain_copies);
+  EXPECT_LE(second_copies, plain_copies - weights) << "the second forward in the scope cast the weights again";
+  EXPECT_EQ(after_copies, plain_copies) << "the cache outlived its scope";
+  EXPECT_FALSE(at::autocast::is_autocast_enabled(at::kCUDA));
+  for (const auto* boxes : {&first, &second, &after}) {
+    ASSERT_EQ(boxes->size(), plain.size());
+    for (std::size_t f = 0; f < plain.size(); ++f) {
+      ASSERT_EQ((*boxes)[f].size(), plain[f].size());
+      for (std::size_t k = 0; k < plain[f].size(); ++k) {
+        EXPECT_EQ((*boxes)[f][k].center, plain[f][k].center);
+        EXPECT_EQ((*boxes)[f][k].score, plain[f][k].score);
+      }
+    }
+  }
 }
 
 }  // namespace

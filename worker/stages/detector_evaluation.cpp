@@ -13,6 +13,7 @@
 #include "augment/data/kitti_calib.h"
 #include "augment/data/nuscenes_categories.h"
 #include "augment/data/nuscenes_results.h"
+#include "model/bf16_autocast.h"
 #include "model/detection_batch.h"
 #include "model/detector_training.h"
 #include "model/eval/kitti_average_precision.h"
@@ -143,6 +144,7 @@ std::vector<std::vector<toda::data::Box3D>> predict_frames(toda::model::CenterPo
   std::vector<std::vector<toda::data::Box3D>> out;
   out.reserve(frames.size());
   const std::vector<std::string> class_names = model.config().class_names();
+  const toda::model::Bf16CastCacheScope cast_weights_once(options.bf16_autocast, model.device());
   for (std::size_t begin = 0; begin < frames.size(); begin += static_cast<std::size_t>(options.batch_size)) {
     const std::size_t end = std::min(frames.size(), begin + static_cast<std::size_t>(options.batch_size));
     const std::vector<toda::data::Frame> chunk(frames.begin() + static_cast<std::ptrdiff_t>(begin),

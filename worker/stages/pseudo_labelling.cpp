@@ -19,6 +19,7 @@
 #include "augment/data/dataset.h"
 #include "augment/data/file_io.h"
 #include "model/adversarial_gradient.h"
+#include "model/bf16_autocast.h"
 #include "model/box_decoding.h"
 #include "model/detection_batch.h"
 #include "model/detector_training.h"
@@ -122,6 +123,7 @@ std::vector<std::vector<Box3D>> teacher_pseudo_boxes(toda::model::CenterPointImp
   const ModesRestorer restore(teacher);
   teacher.eval();
   const c10::NoGradGuard no_grad;
+  const toda::model::Bf16CastCacheScope cast_weights_once(options.bf16_autocast, teacher.device());
   for_chunks(frames.size(), options.predict_batch_size, [&](std::size_t begin, std::size_t end) {
     const auto batch =
         toda::model::to_device(toda::model::make_detection_batch(slice(frames, begin, end), names), teacher.device());
