@@ -14,125 +14,21 @@
 #include <iostream>
 #include <memory>
 #include <sstream>
+#include <thread>
 
+#include "client/control_support.h"
+#include "client/coordinator_command.h"
 #include "client/coordinator_client.h"
 #include "client/security_flags.h"
 #include "client/stage_profile_table.h"
 #include "client/text_table.h"
+#include "client/toolbox_commands.h"
 #include "server/coordinator_server.h"
 #include "server/experiment_state.h"
 
 namespace toda::client {
 
 namespace {
-
-// Flags every control command shares.
-struct ControlOptions {
-  std::string coordinator = default_coordinator_address();
-  bool json = false;
-  double connect_timeout_s = 3.0;
-  SecurityFlags security;
-};
-
-void add_common(CLI::App* cmd, ControlOptions& o) {
-  cmd->add_option("--coordinator", o.coordinator, "Coordinator address host:port (env TODA_COORDINATOR)")
-      ->capture_default_str();
-  cmd->add_flag("--json", o.json, "Print JSON (proto3 JSON mapping) instead of text");
-  cmd->add_option("--connect-timeout", o.connect_timeout_s, "Seconds to wait for the coordinator")
-      ->check(CLI::PositiveNumber)
-      ->capture_default_str();
-  add_security_flags(cmd, o.security);
-}
-
-std::unique_ptr<CoordinatorClient> connect(const ControlOptions& o) {
-  apply_security_flags(o.security);
-  CoordinatorClientOptions options;
-  options.target = o.coordinator;
-  options.connect_timeout = std::chrono::milliseconds(static_cast<std::int64_t>(o.connect_timeout_s * 1000));
-  return std::make_unique<CoordinatorClient>(options);
-}
-
-// Runs a command body with the exit-code conventions of control_commands.h.
-template <typename Body>
-int guarded(const char* command, Body&& body) {
-  try {
-    return body();
-  } catch (const CoordinatorUnreachable& e) {
-    std::cerr << "toda " << command << ": " << e.what()
-              << "; start one with `toda coordinator` or point --coordinator / TODA_COORDINATOR at it\n";
-    return 2;
-  } catch (const CoordinatorCallError& e) {
-    std::cerr << "toda " << command << ": " << e.what() << "\n";
-    return 1;
-  } catch (const std::exception& e) {
-    std::cerr << "toda " << command << ": " << e.what() << "\n";
-    return 1;
-  }
-}
-
-std::string to_json(const google::protobuf::Message& m, bool pretty = true) {
-  google::protobuf::util::JsonPrintOptions options;
-  options.add_whitespace = pretty;
-  options.always_print_primitive_fields = true;
-  options.preserve_proto_field_names = true;
-  std::string out;
-  const auto status = google::protobuf::util::MessageToJsonString(m, &out, options);
-  if (!status.ok()) throw std::runtime_error("JSON: " + status.ToString());
-  while (!out.empty() && out.back() == '\n') out.pop_back();
-  return out;
-}
-
-std::int64_t now_ms() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
-
-std::string duration_text(double seconds) {
-  if (!std::isfinite(seconds) || seconds < 0) return "?";
-  const auto s = static_cast<std::int64_t>(std::llround(seconds));
-  char buf[32];
-  if (s >= 3600) {
-    std::snprintf(buf, sizeof(buf), "%lldh%02lldm", static_cast<long long>(s / 3600),
-                  static_cast<long long>((s % 3600) / 60));
-  } else if (s >= 60) {
-    std::snprintf(buf, sizeof(buf), "%lldm%02llds", static_cast<long long>(s / 60), static_cast<long long>(s % 60));
-  } else {
-    std::snprintf(buf, sizeof(buf), "%llds", static_cast<long long>(s));
-  }
-  return buf;
-}
-
-std::string age_text(std::int64_t unix_ms) {
-  if (unix_ms <= 0) return "-";
-  return duration_text(static_cast<double>(now_ms() - unix_ms) / 1000.0) + " ago";
-}
-
-// "2026-12-20T05:40:12.345Z"; "-" for 0 (not yet).
-std::string utc_text(std::int64_t unix_ms) {
-  if (unix_ms <= 0) return "-";
-  const std::time_t seconds = static_cast<std::time_t>(unix_ms / 1000);
-  std::tm tm{};
-  gmtime_r(&seconds, &tm);
-  char buffer[32];
-  std::strftime(buffer, sizeof(buffer), "%Y-%m-%dT%H:%M:%S", &tm);
-  char millis[8];
-  std::snprintf(millis, sizeof(millis), ".%03dZ", static_cast<int>(unix_ms % 1000));
-  return std::string(buffer) + millis;
-}
-
-// A time as the commands print it: absolute UTC with --utc, else its age.
-std::string time_text(std::int64_t unix_ms, bool utc) { return utc ? utc_text(unix_ms) : age_text(unix_ms); }
-
-const char* attempt_text(v1::AttemptStatus s) {
-  switch (s) {
-    case v1::ATTEMPT_STATUS_PENDING: return "pending";
-    case v1::ATTEMPT_STATUS_RUNNING: return "running";
-    case v1::ATTEMPT_STATUS_SUCCEEDED: return "succeeded";
-    case v1::ATTEMPT_STATUS_FAILED: return "failed";
-    case v1::ATTEMPT_STATUS_CANCELLED: return "cancelled";
-    default: return "-";
-  }
-}
 
 const char* role_text(v1::WorkerRole r) {
   return r == v1::WORKER_ROLE_TRAINER ? "trainer" : r == v1::WORKER_ROLE_AUGMENTER ? "augmenter" : "?";
@@ -174,8 +70,6 @@ std::string progress_line(const v1::StageProgress& p, bool bar) {
   out += "  ETA " + (p.eta_seconds() >= 0 ? duration_text(p.eta_seconds()) : std::string("?"));
   return out;
 }
-
-void print_table(const std::vector<std::vector<std::string>>& rows) { std::cout << aligned_columns(rows); }
 
 std::string plan_text(const v1::Experiment& e) {
   std::string out;
@@ -242,20 +136,16 @@ struct ListOptions {
   std::vector<std::string> states;
   int limit = 50;
   bool utc = false;
+  bool watch = false;       // refresh every interval_s
+  double interval_s = 2.0;
+  double timeout_s = 0;     // --watch stops after this many seconds (0: at Ctrl-C)
 };
 
-int run_list(const ListOptions& o) {
-  v1::ListExperimentsRequest request;
-  for (const auto& s : o.states) {
-    const auto state = server::parse_state(s);
-    if (!state) throw std::invalid_argument("--state '" + s + "' is not a state (QUEUED, TARGETMIX, ..., CANCELLED)");
-    request.add_states(*state);
-  }
-  request.set_page_size(std::min(o.limit, 500));
-  auto client = connect(o.common);
+// One table of the experiments (or their JSON).
+void print_list(CoordinatorClient& client, const ListOptions& o, v1::ListExperimentsRequest request) {
   std::vector<v1::Experiment> experiments;
   while (static_cast<int>(experiments.size()) < o.limit) {
-    const auto page = client->list(request);
+    const auto page = client.list(request);
     for (const auto& e : page.experiments()) {
       if (static_cast<int>(experiments.size()) < o.limit) experiments.push_back(e);
     }
@@ -265,8 +155,8 @@ int run_list(const ListOptions& o) {
   if (o.common.json) {
     v1::ListExperimentsResponse all;
     for (const auto& e : experiments) *all.add_experiments() = e;
-    std::cout << to_json(all) << "\n";
-    return 0;
+    std::cout << to_json(all, !o.watch) << std::endl;
+    return;
   }
   std::vector<std::vector<std::string>> rows = {
       {"ID", "NAME", "OWNER", "STATE", "STAGE", "ATTEMPT", "PROGRESS", "UPDATED"}};
@@ -279,7 +169,39 @@ int run_list(const ListOptions& o) {
                     time_text(e.updated_unix_ms(), o.utc)});
   }
   print_table(rows);
-  return 0;
+  std::cout.flush();
+}
+
+int run_list(const ListOptions& o) {
+  v1::ListExperimentsRequest request;
+  for (const auto& s : o.states) {
+    const auto state = server::parse_state(s);
+    if (!state) throw std::invalid_argument("--state '" + s + "' is not a state (QUEUED, TARGETMIX, ..., CANCELLED)");
+    request.add_states(*state);
+  }
+  request.set_page_size(std::min(o.limit, 500));
+  auto client = connect(o.common);
+  if (!o.watch) {
+    print_list(*client, o, request);
+    return 0;
+  }
+  // --watch: the table again every interval, until --timeout (or Ctrl-C).
+  // A terminal gets it redrawn in place; a pipe one table after another
+  // (JSON: one line each).
+  const bool tty = !o.common.json && ::isatty(STDOUT_FILENO);
+  const auto start = std::chrono::steady_clock::now();
+  const auto interval = std::chrono::milliseconds(static_cast<std::int64_t>(o.interval_s * 1000));
+  for (bool first = true;; first = false) {
+    if (tty) {
+      std::cout << "\033[H\033[2J";
+    } else if (!first && !o.common.json) {
+      std::cout << "\n";
+    }
+    print_list(*client, o, request);
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (o.timeout_s > 0 && elapsed + o.interval_s > o.timeout_s) return 0;
+    std::this_thread::sleep_for(interval);
+  }
 }
 
 struct IdOptions {
@@ -494,93 +416,10 @@ int run_workers(const WorkersOptions& o) {
   return 0;
 }
 
-struct CoordinatorCommandOptions {
-  std::string listen = "127.0.0.1:50051";
-  std::string db = "toda-coordinator.db";
-  std::string artifacts = "toda-artifacts";
-  int metrics_port = 9464;
-  std::int64_t heartbeat_ms = 2000;
-  int missed_heartbeats = 3;
-  SecurityFlags security;
-  std::string principals;
-  std::vector<std::string> data_roots;
-  std::string config_root;
-  std::string metrics_host;
-  std::string metrics_token_file;
-  int max_watches = 16;
-  std::int64_t restart_grace_ms = 30000;
-  bool no_backfill = false;
-};
-
-int run_coordinator(const CoordinatorCommandOptions& o) {
-  server::CoordinatorServerOptions options;
-  options.listen = o.listen;
-  options.coordinator.db_path = o.db;
-  options.coordinator.artifact_root = o.artifacts;
-  options.coordinator.heartbeat_interval = std::chrono::milliseconds(o.heartbeat_ms);
-  options.coordinator.missed_heartbeats = o.missed_heartbeats;
-  options.coordinator.restart_grace = std::chrono::milliseconds(o.restart_grace_ms);
-  options.coordinator.scheduler.backfill = !o.no_backfill;
-  options.metrics_port = o.metrics_port;
-  options.metrics_host = o.metrics_host;
-  options.metrics_token_file = o.metrics_token_file;
-  options.security = transport_security(o.security);
-  options.principals_file = o.principals;
-  options.max_watches_per_caller = o.max_watches;
-  const auto absolute = [](const std::string& p) { return std::filesystem::absolute(p).lexically_normal().string(); };
-  for (const auto& root : o.data_roots) options.coordinator.paths.data_roots.push_back(absolute(root));
-  if (!o.config_root.empty()) options.coordinator.paths.config_root = absolute(o.config_root);
-  options.coordinator.paths.artifact_root = absolute(o.artifacts);
-  return server::run_coordinator_until_signalled(options);
-}
-
 }  // namespace
 
 void add_control_commands(CLI::App& app, int& exit_code) {
-  {
-    auto o = std::make_shared<CoordinatorCommandOptions>();
-    auto* cmd = app.add_subcommand("coordinator", "Run the coordinator (until Ctrl-C / SIGTERM)");
-    cmd->add_option("--listen", o->listen, "gRPC address host:port (port 0 picks one)")->capture_default_str();
-    cmd->add_option("--db", o->db, "SQLite database file (created if missing)")->capture_default_str();
-    cmd->add_option("--artifacts", o->artifacts, "Artifact root: a local or shared-filesystem directory")
-        ->capture_default_str();
-    cmd->add_option("--metrics-port", o->metrics_port, "Prometheus /metrics port (-1: off, 0: pick one)")
-        ->check(CLI::Range(-1, 65535))
-        ->capture_default_str();
-    cmd->add_option("--heartbeat-ms", o->heartbeat_ms, "Worker heartbeat interval")
-        ->check(CLI::Range(std::int64_t{5}, std::int64_t{600000}))
-        ->capture_default_str();
-    cmd->add_option("--missed-heartbeats", o->missed_heartbeats, "Missed intervals before a worker is LOST")
-        ->check(CLI::Range(1, 1000))
-        ->capture_default_str();
-    cmd->add_option("--restart-grace-ms", o->restart_grace_ms,
-                    "Extra lease after a restart, for workers still reconnecting")
-        ->check(CLI::Range(std::int64_t{0}, std::int64_t{3600000}))
-        ->capture_default_str();
-    cmd->add_flag("--no-backfill", o->no_backfill, "Strict first-come-first-served scheduling");
-    cmd->add_option("--metrics-host", o->metrics_host, "Address /metrics binds (default: the --listen host)");
-    cmd->add_option("--metrics-token-file", o->metrics_token_file,
-                    "File whose first line is the bearer token every /metrics scrape must send")
-        ->check(CLI::ExistingFile);
-    cmd->add_option("--principals", o->principals, "Principals file: callers, their tokens or certificates, roles")
-        ->envname("TODA_PRINCIPALS");
-    cmd->add_option("--data-root", o->data_roots,
-                    "Folder experiment configs may read datasets from (repeatable; given: every config path must "
-                    "lie in a data root, --config-root or --artifacts)");
-    cmd->add_option("--config-root", o->config_root, "The workers' --config-root: where configs' relative paths resolve");
-    cmd->add_option("--max-watches", o->max_watches, "Open watch streams per caller (0: no cap)")
-        ->check(CLI::Range(0, 100000))
-        ->capture_default_str();
-    add_security_flags(cmd, o->security);
-    cmd->callback([o, &exit_code] {
-      try {
-        exit_code = run_coordinator(*o);
-      } catch (const std::exception& e) {
-        std::cerr << "toda coordinator: " << e.what() << "\n";
-        exit_code = 1;
-      }
-    });
-  }
+  add_coordinator_command(app, exit_code);
   {
     auto o = std::make_shared<SubmitOptions>();
     auto* cmd = app.add_subcommand("submit", "Submit an experiment config to the coordinator");
@@ -598,6 +437,13 @@ void add_control_commands(CLI::App& app, int& exit_code) {
     cmd->add_option("--state", o->states, "Only these states (repeatable): QUEUED, TARGETMIX, ..., CANCELLED");
     cmd->add_option("--limit", o->limit, "At most this many")->check(CLI::Range(1, 100000))->capture_default_str();
     cmd->add_flag("--utc", o->utc, "Absolute UTC times instead of ages");
+    cmd->add_flag("--watch", o->watch, "Refresh the list every --interval seconds until --timeout or Ctrl-C");
+    cmd->add_option("--interval", o->interval_s, "Seconds between refreshes with --watch")
+        ->check(CLI::Range(0.1, 3600.0))
+        ->capture_default_str();
+    cmd->add_option("--timeout", o->timeout_s, "Stop --watch after this many seconds (0: at Ctrl-C)")
+        ->check(CLI::NonNegativeNumber)
+        ->capture_default_str();
     add_common(cmd, o->common);
     cmd->callback([o, &exit_code] { exit_code = guarded("list", [&] { return run_list(*o); }); });
   }
@@ -664,6 +510,7 @@ void add_control_commands(CLI::App& app, int& exit_code) {
     add_common(cmd, o->common);
     cmd->callback([o, &exit_code] { exit_code = guarded("workers", [&] { return run_workers(*o); }); });
   }
+  add_toolbox_commands(app, exit_code);
 }
 
 }  // namespace toda::client

@@ -1,6 +1,8 @@
 // The control plane on the command line: `toda coordinator` runs the
-// coordinator; `toda submit | list | status | watch | cancel | resume | results |
-// workers` talk to one. Every control command takes `--coordinator ADDR`
+// coordinator; `toda submit | list | status | describe | watch | cancel |
+// resume | results | workers` talk to one, and so do the toolbox's `logs |
+// retry | resubmit | delete | artifacts` (toolbox_commands.h), which
+// add_control_commands adds too. Every control command takes `--coordinator ADDR`
 // (default $TODA_COORDINATOR, else 127.0.0.1:50051) and `--json`, prints
 // results on stdout and logs on stderr, and exits with:
 //   0  success (`watch`: the experiment SUCCEEDED)

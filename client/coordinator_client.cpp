@@ -6,6 +6,27 @@
 
 namespace toda::client {
 
+namespace {
+
+// Reads a server stream to its end, handing each message to `on_message`;
+// an exception from it cancels the call first. The final status.
+template <typename Message, typename Open>
+grpc::Status read_stream(Open open, const std::function<void(const Message&)>& on_message) {
+  grpc::ClientContext context;
+  auto reader = open(&context);
+  Message message;
+  try {
+    while (reader->Read(&message)) on_message(message);
+  } catch (...) {
+    context.TryCancel();
+    (void)reader->Finish();
+    throw;
+  }
+  return reader->Finish();
+}
+
+}  // namespace
+
 CoordinatorCallError::CoordinatorCallError(grpc::StatusCode code, const std::string& message)
     : std::runtime_error(std::string(rpc::status_code_name(code)) + ": " + message), code_(code) {}
 
@@ -106,11 +127,54 @@ void CoordinatorClient::watch(const std::string& id,
                               const std::function<void(const v1::ExperimentEvent&)>& on_event) {
   v1::WatchExperimentRequest request;
   request.set_id(id);
-  grpc::ClientContext context;
-  auto reader = experiments_->WatchExperiment(&context, request);
-  v1::ExperimentEvent event;
-  while (reader->Read(&event)) on_event(event);
-  check(reader->Finish());
+  check(read_stream<v1::ExperimentEvent>(
+      [&](grpc::ClientContext* c) { return experiments_->WatchExperiment(c, request); }, on_event));
+}
+
+v1::Experiment CoordinatorClient::retry(const std::string& id, const std::string& reason) {
+  v1::RetryExperimentRequest request;
+  request.set_id(id);
+  request.set_reason(reason);
+  v1::Experiment response;
+  check(experiments_->RetryExperiment(context().get(), request, &response));
+  return response;
+}
+
+v1::SubmitExperimentResponse CoordinatorClient::resubmit(const v1::ResubmitExperimentRequest& request) {
+  v1::SubmitExperimentResponse response;
+  check(experiments_->ResubmitExperiment(context().get(), request, &response));
+  return response;
+}
+
+v1::DeleteExperimentResponse CoordinatorClient::remove(const std::string& id) {
+  v1::DeleteExperimentRequest request;
+  request.set_id(id);
+  v1::DeleteExperimentResponse response;
+  check(experiments_->DeleteExperiment(context().get(), request, &response));
+  return response;
+}
+
+v1::ListArtifactsResponse CoordinatorClient::artifacts(const std::string& id) {
+  v1::ListArtifactsRequest request;
+  request.set_id(id);
+  v1::ListArtifactsResponse response;
+  check(experiments_->ListArtifacts(context().get(), request, &response));
+  return response;
+}
+
+void CoordinatorClient::download(const std::string& id, const std::string& path,
+                                 const std::function<void(const v1::ArtifactChunk&)>& on_chunk) {
+  v1::DownloadArtifactRequest request;
+  request.set_id(id);
+  request.set_path(path);
+  check(read_stream<v1::ArtifactChunk>(
+      [&](grpc::ClientContext* c) { return experiments_->DownloadArtifact(c, request); }, on_chunk));
+}
+
+void CoordinatorClient::logs(const v1::StreamLogsRequest& request,
+                             const std::function<void(const v1::LogBatch&)>& on_batch) {
+  check(read_stream<v1::LogBatch>([&](grpc::ClientContext* c) { return experiments_->StreamLogs(c, request); },
+                                  on_batch));
 }
 
 }  // namespace toda::client

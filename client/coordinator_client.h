@@ -62,6 +62,18 @@ class CoordinatorClient {
   // Calls `on_event` for every event of the watch stream until it ends
   // (after the experiment's final state change). No deadline.
   void watch(const std::string& id, const std::function<void(const v1::ExperimentEvent&)>& on_event);
+  v1::Experiment retry(const std::string& id, const std::string& reason);
+  v1::SubmitExperimentResponse resubmit(const v1::ResubmitExperimentRequest& request);
+  v1::DeleteExperimentResponse remove(const std::string& id);
+  v1::ListArtifactsResponse artifacts(const std::string& id);
+  // Calls `on_chunk` for every chunk of one artifact file, in order. An
+  // exception from `on_chunk` cancels the stream and propagates.
+  void download(const std::string& id, const std::string& path,
+                const std::function<void(const v1::ArtifactChunk&)>& on_chunk);
+  // Calls `on_batch` for every batch of log lines until the stream ends
+  // (with request.follow: once the experiment is final and settled). No
+  // deadline.
+  void logs(const v1::StreamLogsRequest& request, const std::function<void(const v1::LogBatch&)>& on_batch);
 
  private:
   void check(const grpc::Status& status) const;

@@ -23,10 +23,15 @@
 #include "client/with_model/fraction_plot_command.h"
 #include "client/with_model/run_command.h"
 #include "client/with_model/train_command.h"
+#include "server/process_metrics.h"
 
 int main(int argc, char** argv) {
   // Logs go to stderr so that stdout carries only results (e.g. `data info --json`).
   spdlog::set_default_logger(spdlog::stderr_color_mt("toda"));
+  {  // toda_build_info on every /metrics this process serves
+    const toda::client::BuildInfo b = toda::client::build_info();
+    toda::server::set_process_build_info(b.version, b.commit);
+  }
   CLI::App app{"toda: Target-Oriented Domain Augmentation for LiDAR 3D detection"};
   app.require_subcommand(1);
 

@@ -4,6 +4,7 @@
 # no model code.
 add_library(toda_server
   access_control.cpp
+  artifact_files.cpp
   artifact_registry.cpp
   config_paths.cpp
   coordinator.cpp
@@ -15,8 +16,10 @@ add_library(toda_server
   experiments_service.cpp
   metrics_endpoint.cpp
   principals.cpp
+  process_metrics.cpp
   rendezvous.cpp
   scheduler.cpp
+  sha256.cpp
   sqlite_db.cpp
   workers_service.cpp)
 target_include_directories(toda_server PUBLIC "${CMAKE_SOURCE_DIR}")

@@ -6,8 +6,10 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <set>
 
+#include "server/artifact_files.h"
 #include "server/coordinator_metrics.h"
 #include "server/experiment_config.h"
 #include "server/experiment_state.h"
@@ -23,6 +25,15 @@ constexpr int kDefaultPageSize = 50;
 constexpr int kMaxPageSize = 500;
 constexpr std::int64_t kMaxWaitMs = 60000;
 constexpr auto kPollSlice = std::chrono::milliseconds(200);
+// Log lines per SendLogs call; lines and bytes per StreamLogs message.
+constexpr int kMaxLogLinesPerCall = 1000;
+constexpr int kLogReadLines = 200;
+constexpr std::size_t kLogBatchBytes = 256 << 10;
+// A followed log stream ends this long after its experiment became final
+// (the workers' last lines arrive within their flush interval).
+constexpr std::int64_t kLogSettleMs = 3000;
+// Bytes per DownloadArtifact chunk.
+constexpr std::size_t kArtifactChunkBytes = 256 << 10;
 
 std::int64_t now_ms() {
   return std::chrono::duration_cast<std::chrono::milliseconds>(
@@ -117,6 +128,7 @@ void Coordinator::shutdown() {
     shutting_down_ = true;
   }
   changed_.notify_all();
+  logged_.notify_all();
 }
 
 std::chrono::milliseconds Coordinator::lease_timeout() const {
@@ -282,12 +294,12 @@ void Coordinator::stage_succeeded_locked(ExperimentRow& row, AttemptRow& attempt
     AttemptRow next;
     next.experiment_id = e.id();
     next.stage = stage_of_state(e.state());
-    next.generation = 0;
+    next.generation = e.retry_generation();  // 0 unless the experiment was retried
     next.status = v1::ATTEMPT_STATUS_PENDING;
     next.created_unix_ms = now_ms();
     store_.put_attempt(next);
     e.set_current_stage(next.stage);
-    e.set_generation(0);
+    e.set_generation(next.generation);
     e.set_attempt_status(v1::ATTEMPT_STATUS_PENDING);
     e.clear_progress();
     emit_attempt_locked(next, "waiting for workers");
@@ -459,11 +471,12 @@ void Coordinator::start_attempt_locked(const Placement& p) {
   rendezvous.set_prefix(group_prefix(e.id(), stage_name(p.stage), p.generation));
   rendezvous.set_world_size(need.trainers);
 
-  // Inputs: earlier stages' successful attempts, and this stage's checkpoints.
+  // Inputs: earlier stages' successful attempts, and this stage's
+  // checkpoints; of this run only (generations from retry_generation on).
   const auto stages = plan_stages(e);
   std::vector<int> succeeded(stages.size(), -1);
   for (const auto& a : store_.attempts(e.id())) {
-    if (a.status != v1::ATTEMPT_STATUS_SUCCEEDED) continue;
+    if (a.status != v1::ATTEMPT_STATUS_SUCCEEDED || a.generation < e.retry_generation()) continue;
     for (std::size_t i = 0; i < stages.size(); ++i) {
       if (stages[i] == a.stage) succeeded[i] = a.generation;
     }
@@ -474,8 +487,12 @@ void Coordinator::start_attempt_locked(const Placement& p) {
                  p.generation, skipped.step(), why);
     emit_attempt_locked(*attempt, "checkpoint of step " + std::to_string(skipped.step()) + " skipped: " + why);
   });
+  auto registered = store_.artifacts(e.id());
+  registered.erase(std::remove_if(registered.begin(), registered.end(),
+                                  [&](const v1::Artifact& a) { return a.generation() < e.retry_generation(); }),
+                   registered.end());
   const auto inputs =
-      select_stage_inputs(store_.artifacts(e.id()), stages, succeeded, p.stage, p.generation, &start_step, resumable);
+      select_stage_inputs(registered, stages, succeeded, p.stage, p.generation, &start_step, resumable);
   const std::string output_dir = artifacts_.prepare_attempt_dir(e.id(), p.stage, p.generation).string();
 
   v1::Assignment base;
@@ -542,7 +559,7 @@ void Coordinator::start_attempt_locked(const Placement& p) {
 // ---------------------------------------------------------------- experiments
 
 v1::SubmitExperimentResponse Coordinator::submit(const v1::SubmitExperimentRequest& request,
-                                                 const std::string& owner) {
+                                                 const std::string& owner, const std::string& resubmitted_from) {
   if (request.config_yaml().size() > options_.max_config_bytes) {
     fail(StatusCode::RESOURCE_EXHAUSTED, "config is " + std::to_string(request.config_yaml().size()) +
                                              " bytes; the limit is " + std::to_string(options_.max_config_bytes));
@@ -606,6 +623,7 @@ v1::SubmitExperimentResponse Coordinator::submit(const v1::SubmitExperimentReque
     for (const auto& o : overrides) e.add_overrides(o);
     e.set_idempotency_key(request.idempotency_key());
     e.set_owner(owner);
+    e.set_resubmitted_from(resubmitted_from);
     e.set_created_unix_ms(now_ms());
     e.set_updated_unix_ms(e.created_unix_ms());
     store_.put_experiment(row);
@@ -770,6 +788,32 @@ v1::Experiment Coordinator::cancel(const v1::CancelExperimentRequest& request) {
   return e;
 }
 
+void Coordinator::requeue_final_locked(ExperimentRow& row, v1::ExperimentState next, AttemptRow& attempt,
+                                       const std::string& reason, const std::string& note) {
+  auto& e = row.experiment;
+  attempt.experiment_id = e.id();
+  attempt.status = v1::ATTEMPT_STATUS_PENDING;
+  attempt.created_unix_ms = now_ms();
+  store_.put_attempt(attempt);
+  const auto from = e.state();
+  e.set_state(next);
+  e.set_current_stage(attempt.stage);
+  e.set_generation(attempt.generation);
+  e.set_attempt_status(v1::ATTEMPT_STATUS_PENDING);
+  e.clear_error();
+  e.clear_progress();
+  e.set_updated_unix_ms(now_ms());
+  v1::ExperimentEvent ev;
+  ev.mutable_state_change()->set_from_state(from);
+  ev.mutable_state_change()->set_to_state(next);
+  ev.mutable_state_change()->set_reason(reason);
+  emit_locked(e.id(), std::move(ev));
+  store_.put_experiment(row);
+  emit_attempt_locked(attempt, reason + "; waiting for workers (" + note + ")");
+  spdlog::info("coordinator: experiment {} {} -> {} ({}), stage {} g{}", e.id(), state_name(from), state_name(next),
+               reason, stage_name(attempt.stage), attempt.generation);
+}
+
 v1::Experiment Coordinator::resume(const v1::ResumeExperimentRequest& request, const std::string& by) {
   if (request.reason().size() > 1000) fail(StatusCode::INVALID_ARGUMENT, "reason is longer than 1000 characters");
   std::unique_lock<std::mutex> lock(mu_);
@@ -801,30 +845,10 @@ v1::Experiment Coordinator::resume(const v1::ResumeExperimentRequest& request, c
         store_.put_attempt(a);
       }
     }
-    next_attempt.experiment_id = e.id();
     next_attempt.stage = stage;
     next_attempt.generation = max_generation + 1;
-    next_attempt.status = v1::ATTEMPT_STATUS_PENDING;
-    next_attempt.created_unix_ms = now_ms();
-    store_.put_attempt(next_attempt);
-
-    const auto from = e.state();
-    e.set_state(*next);
-    e.set_generation(next_attempt.generation);
-    e.set_attempt_status(v1::ATTEMPT_STATUS_PENDING);
-    e.clear_error();
-    e.clear_progress();
-    e.set_updated_unix_ms(now_ms());
-    v1::ExperimentEvent ev;
-    ev.mutable_state_change()->set_from_state(from);
-    ev.mutable_state_change()->set_to_state(*next);
-    ev.mutable_state_change()->set_reason(reason);
-    emit_locked(e.id(), std::move(ev));
-    store_.put_experiment(row);
-    emit_attempt_locked(next_attempt, reason + "; waiting for workers (resumes from the newest valid checkpoint)");
+    requeue_final_locked(row, *next, next_attempt, reason, "resumes from the newest valid checkpoint");
     tx.commit();
-    spdlog::info("coordinator: experiment {} {} -> {} ({}), stage {} g{}", e.id(), state_name(from),
-                 state_name(*next), reason, stage_name(stage), next_attempt.generation);
   }
   schedule_locked();
   publish_gauges_locked();
@@ -843,6 +867,281 @@ v1::GetResultsResponse Coordinator::results(const std::string& id) {
   for (auto& r : store_.results(id)) *response.add_rows() = std::move(r);
   for (auto& p : store_.profiles(id)) *response.add_profiles() = std::move(p);
   return response;
+}
+
+v1::Experiment Coordinator::retry(const v1::RetryExperimentRequest& request, const std::string& by) {
+  if (request.reason().size() > 1000) fail(StatusCode::INVALID_ARGUMENT, "reason is longer than 1000 characters");
+  std::unique_lock<std::mutex> lock(mu_);
+  auto row = experiment_locked(request.id());
+  auto& e = row.experiment;
+  // From a final state only, and back to QUEUED: the first stage again.
+  const auto next = resumed_state(e.state(), v1::STAGE_UNSPECIFIED, plan_stages(e));
+  if (!next) {
+    fail(StatusCode::FAILED_PRECONDITION, "experiment '" + e.id() + "' is " + state_name(e.state()) +
+                                              "; only FAILED or CANCELLED experiments can be retried");
+  }
+  std::string reason = "retried from the start";
+  if (!by.empty()) reason += " by " + by;
+  if (!request.reason().empty()) reason += ": " + request.reason();
+  AttemptRow first;
+  {
+    SqliteTransaction tx(store_.db());
+    // The new run's attempts come after every earlier one, and the earlier
+    // failures no longer count against its limits.
+    int max_generation = -1;
+    for (auto a : store_.attempts(e.id())) {
+      max_generation = std::max(max_generation, a.generation);
+      if (a.status == v1::ATTEMPT_STATUS_FAILED && a.counts_toward_limit) {
+        a.counts_toward_limit = false;
+        store_.put_attempt(a);
+      }
+    }
+    first.stage = e.plan(0).stage();
+    first.generation = max_generation + 1;
+    e.set_retry_generation(first.generation);
+    requeue_final_locked(row, *next, first, reason, "no earlier checkpoint is used");
+    tx.commit();
+  }
+  schedule_locked();
+  publish_gauges_locked();
+  auto out = described_locked(*store_.experiment(e.id()));
+  lock.unlock();
+  changed_.notify_all();
+  return out;
+}
+
+v1::SubmitExperimentResponse Coordinator::resubmit(const v1::ResubmitExperimentRequest& request,
+                                                   const std::string& owner) {
+  v1::SubmitExperimentRequest submission;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    const auto row = experiment_locked(request.id());
+    submission.set_config_yaml(row.submitted_yaml);
+    for (const auto& o : row.experiment.overrides()) submission.add_overrides(o);
+    // A name of its own survives; a default one (the id) does not.
+    if (!request.name().empty()) {
+      submission.set_name(request.name());
+    } else if (row.experiment.name() != row.experiment.id()) {
+      submission.set_name(row.experiment.name());
+    }
+  }
+  for (const auto& o : request.overrides()) submission.add_overrides(o);
+  submission.set_idempotency_key(request.idempotency_key());
+  submission.set_config_path("the submitted config of " + request.id());
+  return submit(submission, owner, request.id());
+}
+
+v1::DeleteExperimentResponse Coordinator::remove(const v1::DeleteExperimentRequest& request) {
+  std::unique_lock<std::mutex> lock(mu_);
+  const auto row = experiment_locked(request.id());
+  const auto& e = row.experiment;
+  if (!is_final(e.state())) {
+    fail(StatusCode::FAILED_PRECONDITION, "experiment '" + e.id() + "' is " + state_name(e.state()) +
+                                              "; only SUCCEEDED, FAILED or CANCELLED experiments can be deleted "
+                                              "(cancel it first)");
+  }
+  if (store_.has_unreleased_assignments(e.id())) {
+    fail(StatusCode::FAILED_PRECONDITION, "a worker still holds an assignment of experiment '" + e.id() +
+                                              "' (it is stopping); try again in a few seconds");
+  }
+  const std::filesystem::path folder = artifacts_.root() / e.id();
+  const std::filesystem::path aside = set_experiment_folder_aside(folder);
+  try {
+    SqliteTransaction tx(store_.db());
+    store_.delete_experiment(e.id());
+    tx.commit();
+  } catch (...) {
+    std::error_code ec;
+    if (!aside.empty()) std::filesystem::rename(aside, folder, ec);
+    throw;
+  }
+  publish_gauges_locked();
+  lock.unlock();
+  v1::DeleteExperimentResponse response;
+  response.set_id(e.id());
+  if (!aside.empty()) {
+    try {
+      const RemovedFiles removed = remove_folder(aside);
+      response.set_removed_files(removed.files);
+      response.set_removed_bytes(removed.bytes);
+    } catch (const std::exception& ex) {
+      fail(StatusCode::INTERNAL, "experiment '" + e.id() + "' is deleted, but its artifact folder (moved to '" +
+                                     aside.string() + "') could not be removed: " + ex.what());
+    }
+  }
+  spdlog::info("coordinator: experiment {} '{}' deleted ({} files, {} bytes of artifacts)", e.id(), e.name(),
+               response.removed_files(), response.removed_bytes());
+  return response;
+}
+
+v1::ListArtifactsResponse Coordinator::list_artifacts(const std::string& id) {
+  std::vector<v1::Artifact> registered;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    experiment_locked(id);
+    registered = store_.artifacts(id);
+  }
+  // The folder is read without the lock: a slow shared filesystem must not
+  // hold up the other calls.
+  const auto folder = artifacts_.root() / id;
+  v1::ListArtifactsResponse response;
+  response.set_id(id);
+  response.set_root(folder.string());
+  std::int64_t total = 0;
+  for (auto& f : list_experiment_files(folder, registered)) {
+    total += f.size_bytes();
+    *response.add_files() = std::move(f);
+  }
+  response.set_total_bytes(total);
+  return response;
+}
+
+void Coordinator::download_artifact(const v1::DownloadArtifactRequest& request,
+                                    const std::function<bool(const v1::ArtifactChunk&)>& sink) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    experiment_locked(request.id());
+  }
+  std::filesystem::path file;
+  try {
+    file = resolve_experiment_file(artifacts_.root() / request.id(), request.path());
+  } catch (const std::out_of_range& e) {
+    fail(StatusCode::NOT_FOUND, std::string(e.what()) + " (experiment " + request.id() + ")");
+  }
+  std::error_code ec;
+  const auto size = static_cast<std::int64_t>(std::filesystem::file_size(file, ec));
+  bool first = true, stopped = false;
+  std::int64_t sent = 0;
+  const std::string digest = read_file_chunks(file, kArtifactChunkBytes, [&](std::int64_t offset, const std::string& bytes) {
+    v1::ArtifactChunk chunk;
+    chunk.set_offset(offset);
+    chunk.set_data(bytes);
+    if (first) chunk.set_size_bytes(size);
+    first = false;
+    sent = offset + static_cast<std::int64_t>(bytes.size());
+    stopped = !sink(chunk);
+    return !stopped;
+  });
+  if (stopped) return;
+  v1::ArtifactChunk last;
+  last.set_offset(sent);
+  if (first) last.set_size_bytes(size);
+  last.set_last(true);
+  last.set_sha256(digest);
+  sink(last);
+}
+
+namespace {
+
+bool known_log_level(const std::string& level) {
+  static const std::set<std::string> levels = {"trace", "debug", "info", "warning", "error", "critical"};
+  return levels.count(level) > 0;
+}
+
+// `text` cut to `max_bytes` at a UTF-8 boundary, marked as cut.
+std::string cut_log_text(const std::string& text, std::size_t max_bytes) {
+  if (text.size() <= max_bytes) return text;
+  std::size_t end = max_bytes - std::char_traits<char>::length(Coordinator::kCutMark);
+  while (end > 0 && (static_cast<unsigned char>(text[end]) & 0xC0) == 0x80) --end;
+  return text.substr(0, end) + Coordinator::kCutMark;
+}
+
+}  // namespace
+
+v1::SendLogsResponse Coordinator::send_logs(const v1::SendLogsRequest& request) {
+  if (request.lines_size() > kMaxLogLinesPerCall) {
+    fail(StatusCode::INVALID_ARGUMENT, "at most " + std::to_string(kMaxLogLinesPerCall) + " log lines per call, got " +
+                                           std::to_string(request.lines_size()));
+  }
+  if (request.dropped_lines() < 0) fail(StatusCode::INVALID_ARGUMENT, "dropped_lines is negative");
+  for (int i = 0; i < request.lines_size(); ++i) {
+    const auto& line = request.lines(i);
+    if (!known_log_level(line.level())) {
+      fail(StatusCode::INVALID_ARGUMENT, "lines[" + std::to_string(i) + "].level '" + line.level() +
+                                             "' is not one of trace, debug, info, warning, error, critical");
+    }
+    if (line.time_unix_ms() < 0) fail(StatusCode::INVALID_ARGUMENT, "lines[" + std::to_string(i) + "].time_unix_ms is negative");
+  }
+  std::unique_lock<std::mutex> lock(mu_);
+  const auto worker = leased_worker_locked(request.worker_id(), request.generation());
+  const auto assignment = owned_assignment_locked(worker, request.assignment_id());
+  const auto& spec = assignment.spec;
+  std::vector<v1::LogLine> lines;
+  lines.reserve(static_cast<std::size_t>(request.lines_size()));
+  for (const auto& in : request.lines()) {
+    v1::LogLine line;
+    line.set_time_unix_ms(in.time_unix_ms());
+    line.set_level(in.level());
+    line.set_text(cut_log_text(in.text(), kMaxLogLineBytes));
+    line.set_worker_id(worker.worker.worker_id());
+    line.set_role(metric_label(spec.role()));
+    line.set_stage(spec.stage());
+    line.set_generation(spec.generation());
+    line.set_rank(spec.rank());
+    lines.push_back(std::move(line));
+  }
+  std::int64_t capped = 0;
+  {
+    SqliteTransaction tx(store_.db());
+    capped = store_.append_logs(spec.experiment_id(), lines, options_.max_log_lines_per_experiment);
+    if (request.dropped_lines() > 0) store_.add_dropped_logs(spec.experiment_id(), request.dropped_lines());
+    tx.commit();
+  }
+  ++last_log_seq_;
+  if (metrics_) metrics_->count_log_lines(static_cast<std::int64_t>(lines.size()), capped, request.dropped_lines());
+  lock.unlock();
+  logged_.notify_all();
+  v1::SendLogsResponse response;
+  response.set_accepted(request.lines_size());
+  return response;
+}
+
+void Coordinator::stream_logs(const v1::StreamLogsRequest& request,
+                              const std::function<bool(const v1::LogBatch&)>& sink,
+                              const std::function<bool()>& stop) {
+  if (!v1::Stage_IsValid(request.stage())) {
+    fail(StatusCode::INVALID_ARGUMENT, "stage " + std::to_string(request.stage()) + " is not a stage");
+  }
+  if (request.has_rank() && request.rank() < 0) fail(StatusCode::INVALID_ARGUMENT, "rank is negative");
+  if (request.tail() < 0) fail(StatusCode::INVALID_ARGUMENT, "tail is negative");
+  const std::string& id = request.id();
+  const int rank = request.has_rank() ? request.rank() : -1;
+  std::unique_lock<std::mutex> lock(mu_);
+  experiment_locked(id);
+  std::int64_t last = request.tail() > 0 ? store_.log_tail_start(id, request.stage(), rank, request.tail()) : 0;
+  bool sent_any = false;
+  while (true) {
+    if (shutting_down_) fail(StatusCode::UNAVAILABLE, "the coordinator is shutting down");
+    auto lines = store_.logs_after(id, last, request.stage(), rank, kLogReadLines);
+    const std::int64_t dropped = store_.dropped_logs(id);
+    const auto row = store_.experiment(id);
+    const bool settled = !row || (is_final(row->experiment.state()) &&
+                                  now_ms() - row->experiment.updated_unix_ms() >= kLogSettleMs);
+    const std::int64_t seen = last_log_seq_;
+    lock.unlock();
+    v1::LogBatch batch;
+    batch.set_dropped_lines(dropped);
+    std::size_t bytes = 0;
+    for (auto& line : lines) {
+      last = line.sequence();
+      bytes += line.text().size() + 64;
+      *batch.add_lines() = std::move(line);
+      if (bytes >= kLogBatchBytes) {
+        if (!sink(batch)) return;
+        batch.clear_lines();
+        bytes = 0;
+        sent_any = true;
+      }
+    }
+    if (batch.lines_size() > 0 || !sent_any) {
+      if (!sink(batch)) return;
+      sent_any = true;
+    }
+    const bool more = static_cast<int>(lines.size()) == kLogReadLines;
+    if (!more && (!request.follow() || settled || (stop && stop()))) return;
+    lock.lock();
+    if (!more) logged_.wait_for(lock, kPollSlice, [&] { return shutting_down_ || last_log_seq_ != seen; });
+  }
 }
 
 void Coordinator::watch(const std::string& id, const std::function<bool(const v1::ExperimentEvent&)>& sink,

@@ -83,6 +83,9 @@ struct CoordinatorOptions {
   // Check every submission against the stage logic's schema
   // (augment/experiment_schema.h) before it is queued.
   bool check_stage_config = true;
+  // Worker log lines kept per experiment (the oldest beyond are dropped and
+  // counted); a line is cut at kMaxLogLineBytes.
+  int max_log_lines_per_experiment = 20000;
   SchedulerOptions scheduler;
 };
 
@@ -99,7 +102,9 @@ class Coordinator {
   // for the codes).
   // `owner` is the submitting principal (access_control.h); an idempotent
   // repeat must come from the same owner (ALREADY_EXISTS otherwise).
-  v1::SubmitExperimentResponse submit(const v1::SubmitExperimentRequest& request, const std::string& owner = "");
+  // `resubmitted_from` names the experiment a resubmission copies.
+  v1::SubmitExperimentResponse submit(const v1::SubmitExperimentRequest& request, const std::string& owner = "",
+                                      const std::string& resubmitted_from = "");
   v1::Experiment get(const std::string& id);
   v1::ListExperimentsResponse list(const v1::ListExperimentsRequest& request);
   v1::Experiment cancel(const v1::CancelExperimentRequest& request);
@@ -107,6 +112,20 @@ class Coordinator {
   // ResumeExperiment); `by` names the caller in the state change.
   v1::Experiment resume(const v1::ResumeExperimentRequest& request, const std::string& by = "");
   v1::GetResultsResponse results(const std::string& id);
+  // The operator's toolbox (experiments.proto: RetryExperiment,
+  // ResubmitExperiment, DeleteExperiment, ListArtifacts, DownloadArtifact,
+  // StreamLogs). Callers check ownership first (access_control.h).
+  v1::Experiment retry(const v1::RetryExperimentRequest& request, const std::string& by = "");
+  v1::SubmitExperimentResponse resubmit(const v1::ResubmitExperimentRequest& request, const std::string& owner);
+  v1::DeleteExperimentResponse remove(const v1::DeleteExperimentRequest& request);
+  v1::ListArtifactsResponse list_artifacts(const std::string& id);
+  // Calls `sink` with each chunk until the last or until it returns false.
+  void download_artifact(const v1::DownloadArtifactRequest& request,
+                         const std::function<bool(const v1::ArtifactChunk&)>& sink);
+  // Calls `sink` with batches of lines; with request.follow until the
+  // experiment is final and settled, `sink` returns false or `stop()`.
+  void stream_logs(const v1::StreamLogsRequest& request, const std::function<bool(const v1::LogBatch&)>& sink,
+                   const std::function<bool()>& stop);
   // Calls `sink` with the snapshot, then with each event as it is logged,
   // until the experiment is final (after that event), `sink` returns false,
   // or `stop()` returns true (checked a few times a second). Throws
@@ -124,6 +143,12 @@ class Coordinator {
   v1::CompleteAssignmentResponse complete(const v1::CompleteAssignmentRequest& request);
   void deregister(const v1::DeregisterWorkerRequest& request);
   v1::ListWorkersResponse list_workers(const v1::ListWorkersRequest& request);
+  v1::SendLogsResponse send_logs(const v1::SendLogsRequest& request);
+
+  // Longest log line stored, in bytes; longer ones are cut (at a UTF-8
+  // boundary) and end in kCutMark.
+  static constexpr std::size_t kMaxLogLineBytes = 8192;
+  static constexpr const char* kCutMark = " [cut]";
 
   // Marks every worker whose lease ran out LOST and fails its attempt.
   // Returns how many were lost. A background thread of CoordinatorServer
@@ -174,6 +199,12 @@ class Coordinator {
   void start_attempt_locked(const Placement& placement);
   void register_late_checkpoints_locked(const google::protobuf::RepeatedPtrField<v1::Artifact>& in,
                                         const v1::Assignment& assignment);
+  // A resume's or retry's change: `attempt` (its stage and generation set)
+  // is stored PENDING and becomes the experiment's, which goes to `next`;
+  // the state change and the attempt are logged as events. Inside the
+  // caller's transaction.
+  void requeue_final_locked(ExperimentRow& row, v1::ExperimentState next, AttemptRow& attempt,
+                            const std::string& reason, const std::string& note);
   void publish_gauges_locked();
   void recover_locked();
 
@@ -181,11 +212,13 @@ class Coordinator {
   CoordinatorMetrics* metrics_;
   std::mutex mu_;
   std::condition_variable changed_;
+  std::condition_variable logged_;  // a log line was stored
   CoordinatorStore store_;
   ArtifactRegistry artifacts_;
   std::map<std::string, Lease> leases_;
   std::map<std::string, ProgressOrigin> progress_origin_;  // by assignment id
   std::int64_t last_event_seq_ = 0;
+  std::int64_t last_log_seq_ = 0;  // bumped by every stored batch of log lines
   bool shutting_down_ = false;
 };
 

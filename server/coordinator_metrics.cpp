@@ -1,6 +1,6 @@
 #include "server/coordinator_metrics.h"
 
-#include <prometheus/text_serializer.h>
+#include <google/protobuf/descriptor.h>
 
 #include <algorithm>
 #include <cctype>
@@ -11,6 +11,9 @@
 #include "server/coordinator_error.h"
 #include "server/experiment_state.h"
 #include "server/metrics_endpoint.h"
+#include "server/process_metrics.h"
+#include "toda/v1/experiments.grpc.pb.h"
+#include "toda/v1/workers.grpc.pb.h"
 
 namespace toda::server {
 
@@ -65,9 +68,45 @@ CoordinatorMetrics::CoordinatorMetrics()
       rpc_requests_(prometheus::BuildCounter()
                         .Name("toda_rpc_requests_total")
                         .Help("Coordinator RPCs finished, by method and gRPC status code")
-                        .Register(*registry_)) {
+                        .Register(*registry_)),
+      rpc_in_flight_(prometheus::BuildGauge()
+                         .Name("toda_rpc_in_flight")
+                         .Help("Coordinator RPCs being handled now, by service and method")
+                         .Register(*registry_)),
+      rpc_open_streams_(prometheus::BuildGauge()
+                            .Name("toda_rpc_open_streams")
+                            .Help("Server streams of the coordinator open now, by service and method")
+                            .Register(*registry_)),
+      log_lines_(prometheus::BuildCounter()
+                     .Name("toda_log_lines_total")
+                     .Help("Worker log lines stored by the coordinator")
+                     .Register(*registry_)),
+      log_lines_dropped_(prometheus::BuildCounter()
+                             .Name("toda_log_lines_dropped_total")
+                             .Help("Worker log lines dropped: the oldest beyond an experiment's cap, or by a "
+                                   "worker whose queue was full")
+                             .Register(*registry_)) {
+  log_lines_.Add({});
+  log_lines_dropped_.Add({{"reason", "cap"}});
+  log_lines_dropped_.Add({{"reason", "worker_queue"}});
   set_experiments({});
   set_workers({});
+  // The methods come from the services' descriptors, so a new RPC has its
+  // series (at 0 from the start) without an edit here.
+  const auto* pool = google::protobuf::DescriptorPool::generated_pool();
+  for (const auto& service : {v1::Experiments::service_full_name(), v1::Workers::service_full_name()}) {
+    const auto* descriptor = pool->FindServiceByName(service);
+    if (!descriptor) throw std::logic_error(std::string("no descriptor for ") + service);
+    for (int i = 0; i < descriptor->method_count(); ++i) {
+      const auto* m = descriptor->method(i);
+      const prometheus::Labels labels{{"service", service}, {"method", m->name()}};
+      rpc_duration_.Add({{"method", m->name()}}, rpc_buckets());
+      rpc_requests_.Add({{"method", m->name()}, {"code", "OK"}});
+      MethodSeries& series = methods_[m->name()];
+      series.in_flight = &rpc_in_flight_.Add(labels);
+      if (m->server_streaming()) series.open_streams = &rpc_open_streams_.Add(labels);
+    }
+  }
 }
 
 CoordinatorMetrics::~CoordinatorMetrics() = default;
@@ -95,15 +134,36 @@ void CoordinatorMetrics::observe_rpc(const std::string& method, grpc::StatusCode
   rpc_requests_.Add({{"method", method}, {"code", rpc::status_code_name(code)}}).Increment();
 }
 
+CoordinatorMetrics::OpenRpc::OpenRpc(CoordinatorMetrics* metrics, const std::string& method)
+    : in_flight_(nullptr), stream_(nullptr) {
+  if (!metrics) return;
+  const auto it = metrics->methods_.find(method);
+  if (it == metrics->methods_.end()) return;
+  in_flight_ = it->second.in_flight;
+  stream_ = it->second.open_streams;
+  if (in_flight_) in_flight_->Increment();
+  if (stream_) stream_->Increment();
+}
+
+CoordinatorMetrics::OpenRpc::~OpenRpc() {
+  if (in_flight_) in_flight_->Decrement();
+  if (stream_) stream_->Decrement();
+}
+
+void CoordinatorMetrics::count_log_lines(std::int64_t stored, std::int64_t dropped_by_cap,
+                                         std::int64_t dropped_by_worker) {
+  if (stored > 0) log_lines_.Add({}).Increment(static_cast<double>(stored));
+  if (dropped_by_cap > 0) log_lines_dropped_.Add({{"reason", "cap"}}).Increment(static_cast<double>(dropped_by_cap));
+  if (dropped_by_worker > 0) {
+    log_lines_dropped_.Add({{"reason", "worker_queue"}}).Increment(static_cast<double>(dropped_by_worker));
+  }
+}
+
 int CoordinatorMetrics::expose(const std::string& host, int port, const MetricsAccess& access) {
   endpoint_ = std::make_unique<MetricsEndpoint>(host, port, registry_, access);
   return endpoint_->port();
 }
 
-std::string CoordinatorMetrics::text() const {
-  std::ostringstream out;
-  prometheus::TextSerializer().Serialize(out, registry_->Collect());
-  return out.str();
-}
+std::string CoordinatorMetrics::text() const { return exposition_text(*registry_); }
 
 }  // namespace toda::server

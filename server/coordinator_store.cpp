@@ -92,6 +92,28 @@ CREATE TABLE stage_profiles (
 );
 )sql";
 
+// Version 4: worker log lines (Workers.SendLogs), capped per experiment,
+// with the count of those dropped; named counters (the highest submission
+// number, which a deleted experiment must not give back).
+constexpr const char* kSchemaV4 = R"sql(
+CREATE TABLE logs (
+  seq INTEGER PRIMARY KEY AUTOINCREMENT,
+  experiment_id TEXT NOT NULL REFERENCES experiments(id),
+  stage INTEGER NOT NULL,
+  rank INTEGER NOT NULL,
+  record BLOB NOT NULL
+);
+CREATE INDEX logs_experiment ON logs(experiment_id, seq);
+CREATE TABLE log_drops (
+  experiment_id TEXT PRIMARY KEY REFERENCES experiments(id),
+  dropped INTEGER NOT NULL
+);
+CREATE TABLE counters (
+  name TEXT PRIMARY KEY,
+  value INTEGER NOT NULL
+);
+)sql";
+
 template <typename Message>
 Message parse_record(const std::string& bytes, const char* what, const std::string& path) {
   Message m;
@@ -176,6 +198,7 @@ void CoordinatorStore::migrate() {
   }
   if (version <= 1) db_.exec(kSchemaV2);
   if (version <= 2) db_.exec(kSchemaV3);
+  if (version <= 3) db_.exec(kSchemaV4);
   db_.exec("PRAGMA user_version = " + std::to_string(kSchemaVersion));
   tx.commit();
 }
@@ -254,7 +277,9 @@ std::vector<ExperimentRow> CoordinatorStore::pending_experiments() {
 }
 
 std::int64_t CoordinatorStore::max_experiment_seq() {
-  auto st = db_.prepare("SELECT COALESCE(MAX(seq), 0) FROM experiments");
+  auto st = db_.prepare(
+      "SELECT MAX((SELECT COALESCE(MAX(seq), 0) FROM experiments), "
+      "(SELECT COALESCE(MAX(value), 0) FROM counters WHERE name = 'experiment_seq'))");
   return st.step() ? st.int64(0) : 0;
 }
 
@@ -482,6 +507,94 @@ std::vector<v1::Artifact> CoordinatorStore::artifacts(const std::string& experim
     rows.push_back(std::move(a));
   }
   return rows;
+}
+
+std::int64_t CoordinatorStore::append_logs(const std::string& experiment_id, const std::vector<v1::LogLine>& lines,
+                                           int keep) {
+  for (const auto& line : lines) {
+    db_.prepare("INSERT INTO logs (experiment_id, stage, rank, record) VALUES (?1, ?2, ?3, ?4)")
+        .bind(1, experiment_id)
+        .bind(2, static_cast<int>(line.stage()))
+        .bind(3, line.rank())
+        .bind_blob(4, line.SerializeAsString())
+        .run();
+  }
+  // The newest `keep` stay; the index on (experiment_id, seq) finds the
+  // cut without reading the others.
+  db_.prepare(
+         "DELETE FROM logs WHERE experiment_id = ?1 AND seq <= (SELECT seq FROM logs WHERE experiment_id = ?1 "
+         "ORDER BY seq DESC LIMIT 1 OFFSET ?2)")
+      .bind(1, experiment_id)
+      .bind(2, keep)
+      .run();
+  const std::int64_t dropped = sqlite3_changes(db_.handle());
+  if (dropped > 0) add_dropped_logs(experiment_id, dropped);
+  return dropped;
+}
+
+namespace {
+
+// The WHERE clause of a log query: experiment ?1, stage ?2 (0: all), rank ?3 (< 0: all).
+constexpr const char* kLogFilter = "WHERE experiment_id = ?1 AND (?2 = 0 OR stage = ?2) AND (?3 < 0 OR rank = ?3) ";
+
+}  // namespace
+
+std::vector<v1::LogLine> CoordinatorStore::logs_after(const std::string& experiment_id, std::int64_t after_seq,
+                                                      v1::Stage stage, int rank, int limit) {
+  auto st = db_.prepare(std::string("SELECT seq, record FROM logs ") + kLogFilter +
+                        "AND seq > ?4 ORDER BY seq LIMIT ?5");
+  st.bind(1, experiment_id).bind(2, static_cast<int>(stage)).bind(3, rank).bind(4, after_seq).bind(5, limit);
+  std::vector<v1::LogLine> lines;
+  while (st.step()) {
+    auto line = parse_record<v1::LogLine>(st.blob(1), "log line", db_.path());
+    line.set_sequence(st.int64(0));
+    lines.push_back(std::move(line));
+  }
+  return lines;
+}
+
+std::int64_t CoordinatorStore::log_tail_start(const std::string& experiment_id, v1::Stage stage, int rank,
+                                              int tail) {
+  auto st = db_.prepare(std::string("SELECT seq FROM logs ") + kLogFilter + "ORDER BY seq DESC LIMIT 1 OFFSET ?4");
+  st.bind(1, experiment_id).bind(2, static_cast<int>(stage)).bind(3, rank).bind(4, tail);
+  return st.step() ? st.int64(0) : 0;
+}
+
+void CoordinatorStore::add_dropped_logs(const std::string& experiment_id, std::int64_t count) {
+  db_.prepare(
+         "INSERT INTO log_drops (experiment_id, dropped) VALUES (?1, ?2) "
+         "ON CONFLICT(experiment_id) DO UPDATE SET dropped = dropped + excluded.dropped")
+      .bind(1, experiment_id)
+      .bind(2, count)
+      .run();
+}
+
+std::int64_t CoordinatorStore::dropped_logs(const std::string& experiment_id) {
+  auto st = db_.prepare("SELECT dropped FROM log_drops WHERE experiment_id = ?1");
+  st.bind(1, experiment_id);
+  return st.step() ? st.int64(0) : 0;
+}
+
+bool CoordinatorStore::has_unreleased_assignments(const std::string& experiment_id) {
+  auto st = db_.prepare("SELECT 1 FROM assignments WHERE experiment_id = ?1 AND released = 0 LIMIT 1");
+  st.bind(1, experiment_id);
+  return st.step();
+}
+
+void CoordinatorStore::delete_experiment(const std::string& experiment_id) {
+  const auto row = experiment(experiment_id);
+  if (!row) return;
+  db_.prepare(
+         "INSERT INTO counters (name, value) VALUES ('experiment_seq', ?1) "
+         "ON CONFLICT(name) DO UPDATE SET value = MAX(value, excluded.value)")
+      .bind(1, row->seq)
+      .run();
+  // Children first: they reference the experiment.
+  for (const char* table : {"logs", "log_drops", "stage_profiles", "results", "artifacts", "events", "assignments",
+                            "stage_attempts", "experiments"}) {
+    const std::string column = std::string(table) == "experiments" ? "id" : "experiment_id";
+    db_.prepare(std::string("DELETE FROM ") + table + " WHERE " + column + " = ?1").bind(1, experiment_id).run();
+  }
 }
 
 }  // namespace toda::server

@@ -64,8 +64,10 @@ struct WorkerRow {
 
 class CoordinatorStore {
  public:
-  // 1: the first schema; 2: experiments.owner (the submitting principal).
-  static constexpr int kSchemaVersion = 3;
+  // 1: the first schema; 2: experiments.owner (the submitting principal);
+  // 3: stage profiles; 4: worker log lines, their drop counts, and counters
+  // that outlive a deleted experiment (the id sequence).
+  static constexpr int kSchemaVersion = 4;
 
   // Opens or creates the database at `path`. Throws std::runtime_error when
   // the file cannot be opened or has a schema newer than kSchemaVersion.
@@ -84,6 +86,8 @@ class CoordinatorStore {
   std::vector<ExperimentRow> active_experiments();
   // Active experiments whose current attempt waits for workers, oldest first.
   std::vector<ExperimentRow> pending_experiments();
+  // The highest submission number ever given, deleted experiments included
+  // (so that an id is never handed out twice).
   std::int64_t max_experiment_seq();
   std::map<v1::ExperimentState, int> experiment_counts();
 
@@ -123,6 +127,27 @@ class CoordinatorStore {
                     std::int64_t created_unix_ms);
   // In registration order.
   std::vector<v1::Artifact> artifacts(const std::string& experiment_id);
+
+  // Worker log lines. append_logs stores `lines` (their sequence numbers
+  // are assigned here) and then drops the experiment's oldest lines beyond
+  // `keep`; returns how many it dropped (also added to dropped_logs).
+  std::int64_t append_logs(const std::string& experiment_id, const std::vector<v1::LogLine>& lines, int keep);
+  // Lines after `after_seq`, oldest first, of one stage (UNSPECIFIED: all)
+  // and one rank (< 0: all), at most `limit`.
+  std::vector<v1::LogLine> logs_after(const std::string& experiment_id, std::int64_t after_seq, v1::Stage stage,
+                                      int rank, int limit);
+  // The sequence number after which the newest `tail` matching lines begin
+  // (0 when there are no more than `tail`).
+  std::int64_t log_tail_start(const std::string& experiment_id, v1::Stage stage, int rank, int tail);
+  void add_dropped_logs(const std::string& experiment_id, std::int64_t count);
+  std::int64_t dropped_logs(const std::string& experiment_id);
+
+  // Whether a worker still holds one of the experiment's assignments.
+  bool has_unreleased_assignments(const std::string& experiment_id);
+  // Removes every row of the experiment (its record, attempts, assignments,
+  // events, results, profiles, artifacts, logs); its submission number stays
+  // taken.
+  void delete_experiment(const std::string& experiment_id);
 
  private:
   void migrate();

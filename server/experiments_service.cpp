@@ -2,6 +2,9 @@
 
 #include <spdlog/spdlog.h>
 
+#include <functional>
+#include <optional>
+
 #include "server/rpc_handler.h"
 
 namespace toda::server {
@@ -91,18 +94,104 @@ grpc::Status ExperimentsService::ResumeExperiment(grpc::ServerContext* context,
   });
 }
 
+rpc::OpenStreamLimit::Slot ExperimentsService::watch_slot(const Principal& caller) {
+  auto slot = watches_.try_open(caller.name);
+  if (!slot) {
+    throw CoordinatorError(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                           caller.name + " already holds " + std::to_string(watches_.per_caller()) +
+                               " open watch streams, the most one caller may; close one first");
+  }
+  return std::move(*slot);
+}
+
+void ExperimentsService::audited(const grpc::ServerContext& context, const std::string& verb, const std::string& id,
+                                 const std::string& reason, const std::function<void(const Principal&)>& call) {
+  const Principal caller = experiment_caller(context, verb + " experiments");
+  try {
+    require_access(caller, coordinator_.get(id), verb);
+    call(caller);
+  } catch (const std::exception& e) {
+    spdlog::info("audit: {} of {} by {} from {} refused: {}", verb, id, describe(caller), context.peer(), e.what());
+    throw;
+  }
+  spdlog::info("audit: {} of {} by {} from {}{}", verb, id, describe(caller), context.peer(),
+               reason.empty() ? "" : ": " + reason);
+}
+
+grpc::Status ExperimentsService::RetryExperiment(grpc::ServerContext* context,
+                                                 const v1::RetryExperimentRequest* request,
+                                                 v1::Experiment* response) {
+  return handle_rpc(metrics_, "RetryExperiment", [&] {
+    audited(*context, "retry", request->id(), request->reason(),
+            [&](const Principal& caller) { *response = coordinator_.retry(*request, caller.name); });
+  });
+}
+
+grpc::Status ExperimentsService::ResubmitExperiment(grpc::ServerContext* context,
+                                                    const v1::ResubmitExperimentRequest* request,
+                                                    v1::SubmitExperimentResponse* response) {
+  return handle_rpc(metrics_, "ResubmitExperiment", [&] {
+    std::string overrides;
+    for (const auto& o : request->overrides()) overrides += (overrides.empty() ? "" : " ") + o;
+    audited(*context, "resubmit", request->id(), overrides, [&](const Principal& caller) {
+      *response = coordinator_.resubmit(*request, caller.name);
+    });
+    spdlog::info("audit: resubmission of {} is {}{}", request->id(), response->experiment().id(),
+                 response->created() ? "" : " (idempotent repeat)");
+  });
+}
+
+grpc::Status ExperimentsService::DeleteExperiment(grpc::ServerContext* context,
+                                                  const v1::DeleteExperimentRequest* request,
+                                                  v1::DeleteExperimentResponse* response) {
+  return handle_rpc(metrics_, "DeleteExperiment", [&] {
+    audited(*context, "delete", request->id(), "",
+            [&](const Principal&) { *response = coordinator_.remove(*request); });
+  });
+}
+
+grpc::Status ExperimentsService::ListArtifacts(grpc::ServerContext* context, const v1::ListArtifactsRequest* request,
+                                               v1::ListArtifactsResponse* response) {
+  return handle_rpc(metrics_, "ListArtifacts", [&] {
+    const Principal caller = experiment_caller(*context, "list artifacts");
+    require_access(caller, coordinator_.get(request->id()), "list the artifacts of");
+    *response = coordinator_.list_artifacts(request->id());
+  });
+}
+
+grpc::Status ExperimentsService::DownloadArtifact(grpc::ServerContext* context,
+                                                  const v1::DownloadArtifactRequest* request,
+                                                  grpc::ServerWriter<v1::ArtifactChunk>* writer) {
+  return handle_rpc(metrics_, "DownloadArtifact", [&] {
+    audited(*context, "download", request->id(), request->path(), [&](const Principal&) {
+      coordinator_.download_artifact(*request, [&](const v1::ArtifactChunk& chunk) {
+        return !context->IsCancelled() && writer->Write(chunk);
+      });
+    });
+  });
+}
+
+grpc::Status ExperimentsService::StreamLogs(grpc::ServerContext* context, const v1::StreamLogsRequest* request,
+                                            grpc::ServerWriter<v1::LogBatch>* writer) {
+  return handle_rpc(metrics_, "StreamLogs", [&] {
+    const Principal caller = experiment_caller(*context, "read logs");
+    require_access(caller, coordinator_.get(request->id()), "read the logs of");
+    // A followed stream counts against the caller's open watch streams.
+    std::optional<rpc::OpenStreamLimit::Slot> slot;
+    if (request->follow()) slot.emplace(watch_slot(caller));
+    coordinator_.stream_logs(
+        *request, [&](const v1::LogBatch& batch) { return writer->Write(batch); },
+        [&] { return context->IsCancelled(); });
+  });
+}
+
 grpc::Status ExperimentsService::WatchExperiment(grpc::ServerContext* context,
                                                  const v1::WatchExperimentRequest* request,
                                                  grpc::ServerWriter<v1::ExperimentEvent>* writer) {
   return handle_rpc(metrics_, "WatchExperiment", [&] {
     const Principal caller = experiment_caller(*context, "watch experiments");
     require_access(caller, coordinator_.get(request->id()), "watch");
-    const auto slot = watches_.try_open(caller.name);
-    if (!slot) {
-      throw CoordinatorError(grpc::StatusCode::RESOURCE_EXHAUSTED,
-                             caller.name + " already holds " + std::to_string(watches_.per_caller()) +
-                                 " open watch streams, the most one caller may; close one first");
-    }
+    const auto slot = watch_slot(caller);
     coordinator_.watch(
         request->id(), [&](const v1::ExperimentEvent& event) { return writer->Write(event); },
         [&] { return context->IsCancelled(); });

@@ -3,7 +3,6 @@
 #include <netdb.h>
 #include <netinet/in.h>
 #include <poll.h>
-#include <prometheus/text_serializer.h>
 #include <spdlog/spdlog.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -16,6 +15,8 @@
 #include <optional>
 #include <sstream>
 #include <stdexcept>
+
+#include "server/process_metrics.h"
 
 namespace toda::server {
 
@@ -192,9 +193,7 @@ void MetricsEndpoint::answer(int fd) {
       return;
     }
   }
-  std::ostringstream body;
-  prometheus::TextSerializer().Serialize(body, registry_->Collect());
-  std::string out = response("200 OK", "text/plain; version=0.0.4; charset=utf-8", body.str());
+  std::string out = response("200 OK", "text/plain; version=0.0.4; charset=utf-8", exposition_text(*registry_));
   if (method == "HEAD") out = out.substr(0, out.find("\r\n\r\n") + 4);
   send_all(fd, out);
 }

@@ -8,7 +8,8 @@
 // one std::thread with the default stack and handles scrapes one at a time,
 // which is all a Prometheus server needs.
 //
-// Guarantees: GET /metrics answers 200 with the registry's current samples;
+// Guarantees: GET /metrics answers 200 with the registry's current samples
+// and the process metrics (process_metrics.h);
 // any other path 404, any other method 405; a client that sends nothing is
 // dropped after a short timeout, so it cannot stall later scrapes. With a
 // bearer token (MetricsAccess), a scrape without an "Authorization: Bearer"

@@ -30,6 +30,8 @@
 #include <string>
 #include <vector>
 
+#include "server/sha256.h"  // sha256_hex: what a principals file stores for a token
+
 namespace toda::server {
 
 enum class Role { kAdmin, kUser, kWorker };
@@ -64,8 +66,5 @@ class PrincipalDirectory {
   };
   std::vector<Entry> entries_;
 };
-
-// Lower-case hex SHA-256 of `text` (what a principals file stores for a token).
-std::string sha256_hex(const std::string& text);
 
 }  // namespace toda::server

@@ -1,7 +1,8 @@
 // The one pattern every coordinator RPC handler follows: run the core call,
 // turn a CoordinatorError into its status (any other exception becomes
 // INVALID_ARGUMENT for std::invalid_argument, else INTERNAL, logged), and
-// record the call's duration and outcome in the metrics. Adding an RPC is one
+// record the call's duration and outcome in the metrics (and count it as in
+// flight, and a server stream as open, while it runs). Adding an RPC is one
 // handle_rpc call around one Coordinator method.
 #pragma once
 
@@ -21,6 +22,7 @@ namespace toda::server {
 template <typename Body>
 grpc::Status handle_rpc(CoordinatorMetrics* metrics, const char* method, Body&& body) {
   const auto start = std::chrono::steady_clock::now();
+  const CoordinatorMetrics::OpenRpc open(metrics, method);
   grpc::Status status;
   try {
     std::forward<Body>(body)();

@@ -78,6 +78,14 @@ grpc::Status WorkersService::CompleteAssignment(grpc::ServerContext* context,
   });
 }
 
+grpc::Status WorkersService::SendLogs(grpc::ServerContext* context, const v1::SendLogsRequest* request,
+                                      v1::SendLogsResponse* response) {
+  return handle_rpc(metrics_, "SendLogs", [&] {
+    worker_caller(*context, request->worker_id());
+    *response = coordinator_.send_logs(*request);
+  });
+}
+
 grpc::Status WorkersService::DeregisterWorker(grpc::ServerContext* context,
                                               const v1::DeregisterWorkerRequest* request,
                                               v1::DeregisterWorkerResponse*) {

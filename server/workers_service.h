@@ -36,6 +36,8 @@ class WorkersService final : public v1::Workers::Service {
                                 v1::DeregisterWorkerResponse* response) override;
   grpc::Status ListWorkers(grpc::ServerContext* context, const v1::ListWorkersRequest* request,
                            v1::ListWorkersResponse* response) override;
+  grpc::Status SendLogs(grpc::ServerContext* context, const v1::SendLogsRequest* request,
+                        v1::SendLogsResponse* response) override;
 
  private:
   // The caller, who must be a worker (or an admin) and, for a known

@@ -16,6 +16,7 @@
 #include "worker/failure_class.h"
 #include "worker/service_stage.h"
 #include "worker/stages/experiment_runner.h"
+#include "worker/log_shipper.h"
 #include "worker/worker_metrics.h"
 #include "worker/worker_session.h"
 
@@ -102,15 +103,15 @@ void serve_stage(WorkerSession& session, const v1::Assignment& a, const AugmentW
       progress.set_generation(a.generation());
       progress.set_eta_seconds(-1);
       session.report_progress(a.assignment_id(), progress,
-                              {{"batches_total", metrics.batches.Value()},
-                               {"stream_bytes_total", metrics.stream_bytes.Value()},
+                              {{"batches_total", metrics.batches->Value()},
+                               {"stream_bytes_total", metrics.stream_bytes->Value()},
                                {"augment_seconds", batches->augment_seconds()}});
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
   plane.clear();
   spdlog::info("augmenter: {} streamed ({:.0f} batches, {:.1f} MB in all, {:.1f} s augmenting)", a.assignment_id(),
-               metrics.batches.Value(), metrics.stream_bytes.Value() / 1e6, batches->augment_seconds());
+               metrics.batches->Value(), metrics.stream_bytes->Value() / 1e6, batches->augment_seconds());
 }
 
 void run_assignment(WorkerSession& session, const v1::Assignment& a, const AugmentWorkerOptions& o,
@@ -185,8 +186,16 @@ int run_augment_worker(const AugmentWorkerOptions& o) {
     spdlog::error("augmenter: {}", e.what());
     return 1;
   }
-  serve_assignments(*session, "augmenter", [&] { return stop_requested(o); }, o.max_assignments,
-                    [&](const v1::Assignment& assignment) { run_assignment(*session, assignment, o, plane, metrics); });
+  {
+    LogShipper logs(*session);  // the assignments' log lines, for `toda logs`
+    serve_assignments(*session, "augmenter", [&] { return stop_requested(o); }, o.max_assignments,
+                      [&](const v1::Assignment& assignment) {
+                        metrics.bind(assignment.experiment_id(), assignment.stage(), assignment.rank());
+                        logs.set_assignment(assignment.assignment_id());
+                        run_assignment(*session, assignment, o, plane, metrics);
+                        logs.set_assignment("");
+                      });
+  }
   session->stop();
   host->shutdown();
   return 0;

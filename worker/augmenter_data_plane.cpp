@@ -94,7 +94,7 @@ grpc::Status AugmenterDataPlane::StreamBatches(grpc::ServerContext* context, con
         const auto t0 = std::chrono::steady_clock::now();
         batch = stage->source->batch(step, request->rank(), request->world_size());
         if (metrics_)
-          metrics_->augment_seconds.Observe(
+          metrics_->augment_seconds->Observe(
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> lock(queue_mutex);
@@ -105,7 +105,7 @@ grpc::Status AugmenterDataPlane::StreamBatches(grpc::ServerContext* context, con
       }
       std::lock_guard<std::mutex> lock(queue_mutex);
       queue.push_back(std::move(batch));
-      if (metrics_) metrics_->queue_depth.Increment();
+      if (metrics_) metrics_->queue_depth->Increment();
       queue_changed.notify_all();
     }
   });
@@ -113,7 +113,7 @@ grpc::Status AugmenterDataPlane::StreamBatches(grpc::ServerContext* context, con
     {
       std::lock_guard<std::mutex> lock(queue_mutex);
       stop = true;
-      if (metrics_) metrics_->queue_depth.Decrement(static_cast<double>(queue.size()));
+      if (metrics_) metrics_->queue_depth->Decrement(static_cast<double>(queue.size()));
       queue.clear();
     }
     queue_changed.notify_all();
@@ -137,7 +137,7 @@ grpc::Status AugmenterDataPlane::StreamBatches(grpc::ServerContext* context, con
       }
       batch = std::move(queue.front());
       queue.pop_front();
-      if (metrics_) metrics_->queue_depth.Decrement();
+      if (metrics_) metrics_->queue_depth->Decrement();
     }
     queue_changed.notify_all();
     const std::int64_t bytes = tensor_bytes(batch);
@@ -145,8 +145,8 @@ grpc::Status AugmenterDataPlane::StreamBatches(grpc::ServerContext* context, con
       if (!writer->Write(chunk)) return finish({grpc::StatusCode::CANCELLED, "stream closed by the trainer"});
     }
     if (metrics_) {
-      metrics_->batches.Increment();
-      metrics_->stream_bytes.Increment(static_cast<double>(bytes));
+      metrics_->batches->Increment();
+      metrics_->stream_bytes->Increment(static_cast<double>(bytes));
     }
     std::lock_guard<std::mutex> lock(mutex_);
     if (stage_ == stage) sent_[request->rank()].insert(step);

@@ -29,6 +29,7 @@
 #include "worker/process_group.h"
 #include "worker/service_stage.h"
 #include "worker/streamed_sample_source.h"
+#include "worker/log_shipper.h"
 #include "worker/worker_metrics.h"
 #include "worker/worker_session.h"
 
@@ -244,7 +245,7 @@ class TrainingRun {
     if (a_.rank() == 0)
       outcome.artifacts.push_back(artifact(v1::ARTIFACT_KIND_CHECKPOINT, out.checkpoint, out.summary.steps_done, true));
     outcome.profile = profile_message(out.summary.profile);
-    m_.gpu_memory_peak_bytes.Set(static_cast<double>(out.summary.profile.gpu_memory_peak_bytes));
+    m_.gpu_memory_peak_bytes->Set(static_cast<double>(out.summary.profile.gpu_memory_peak_bytes));
     flush_report(last_progress_, true);
     return outcome;
   }
@@ -265,20 +266,28 @@ class TrainingRun {
   void on_step(const stages::StepProgress& p) {
     const auto now = Clock::now();
     const double seconds = std::chrono::duration<double>(now - last_step_).count();
-    m_.step_seconds.Observe(seconds);
+    m_.step_seconds->Observe(seconds);
     step_durations_.push_back(seconds);
     last_step_ = now;
-    m_.loss.Set(p.loss.total);
-    m_.step.Set(static_cast<double>(p.step));
-    m_.samples.Increment(static_cast<double>(p.loss.samples));
+    m_.loss->Set(p.loss.total);
+    m_.step->Set(static_cast<double>(p.step));
+    m_.samples->Increment(static_cast<double>(p.loss.samples));
     const StreamStats stream = samples_->stats();
-    m_.data_wait_seconds.Increment(stream.wait_seconds - last_wait_);
+    const double data_wait = stream.wait_seconds - last_wait_;
+    m_.data_wait_seconds->Increment(data_wait);
     last_wait_ = stream.wait_seconds;
+    double allreduce = 0;
     if (buckets_) {
-      m_.allreduce_seconds.Increment(buckets_->last_step().wait_seconds);
-      allreduce_total_ += buckets_->last_step().wait_seconds;
+      allreduce = buckets_->last_step().wait_seconds;
+      m_.allreduce_seconds->Increment(allreduce);
+      allreduce_total_ += allreduce;
     }
-    m_.gpu_memory_bytes.Set(gpu_memory_bytes(config_.device));
+    // The step's wall time split three ways: waiting for samples, the
+    // exposed all-reduce, and the compute in between.
+    m_.step_data_wait_seconds->Observe(data_wait);
+    m_.step_allreduce_seconds->Observe(allreduce);
+    m_.step_compute_seconds->Observe(std::max(0.0, seconds - data_wait - allreduce));
+    m_.gpu_memory_bytes->Set(gpu_memory_bytes(config_.device));
     for (std::size_t i = 0; i < p.phase_seconds.size(); ++i) {
       const double delta = p.phase_seconds[i] - last_phase_seconds_[i];
       if (delta > 0) m_.phase(static_cast<int>(i)).Increment(delta);
@@ -505,8 +514,16 @@ int run_trainer_worker(const TrainerWorkerOptions& o) {
     spdlog::error("trainer: {}", e.what());
     return 1;
   }
-  serve_assignments(*session, "trainer", [&] { return stop_requested(o); }, o.max_assignments,
-                    [&](const v1::Assignment& assignment) { run_assignment(*session, assignment, o, metrics); });
+  {
+    LogShipper logs(*session);  // the assignments' log lines, for `toda logs`
+    serve_assignments(*session, "trainer", [&] { return stop_requested(o); }, o.max_assignments,
+                      [&](const v1::Assignment& assignment) {
+                        metrics.bind(assignment.experiment_id(), assignment.stage(), assignment.rank());
+                        logs.set_assignment(assignment.assignment_id());
+                        run_assignment(*session, assignment, o, metrics);
+                        logs.set_assignment("");
+                      });
+  }
   session->stop();
   return 0;
 }

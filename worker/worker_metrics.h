@@ -7,6 +7,9 @@
 //     toda_trainer_step                      gauge: global steps done in the current stage
 //     toda_trainer_samples_total             counter: samples this rank trained on
 //     toda_trainer_step_seconds              histogram: wall time of each optimizer step
+//     toda_trainer_step_data_wait_seconds    histogram: a step's wait for its streamed samples
+//     toda_trainer_step_compute_seconds      histogram: the rest of the step but the exposed all-reduce
+//     toda_trainer_step_allreduce_seconds    histogram: a step's exposed gradient all-reduce wait
 //     toda_trainer_data_wait_seconds_total   counter: time blocked waiting for streamed samples
 //     toda_trainer_allreduce_seconds_total   counter: exposed gradient all-reduce time (in wait())
 //     toda_trainer_gpu_memory_bytes          gauge: CUDA memory allocated by this process (0 on CPU)
@@ -20,7 +23,16 @@
 //     toda_augmenter_stream_bytes_total      counter: tensor bytes streamed
 //     toda_augmenter_queue_depth             gauge: batches built ahead, waiting to be sent
 //
-// Every series exists from construction on (at 0). Thread-safe.
+// Every series carries the labels experiment, stage and rank (trainers: the
+// rank; augmenters: the index in the group) of the assignment the worker
+// runs, and exists from construction on (at 0, the labels empty until the
+// first assignment). Cardinality stays bounded: bind() at the start of an
+// assignment moves every series to its labels, and removes those of the
+// assignment before the previous one. A worker so exports its current
+// assignment's series and, until its next one, the previous one's (a
+// stream of the previous stage that is still closing may still count into
+// them): at most two sets, however many experiments it runs. Every process
+// also serves server/process_metrics.h's. Thread-safe (bind() too).
 #pragma once
 
 #include <prometheus/counter.h>
@@ -29,9 +41,15 @@
 #include <prometheus/histogram.h>
 #include <prometheus/registry.h>
 
+#include <atomic>
+#include <deque>
+#include <functional>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
+
+#include "toda/v1/experiments.pb.h"
 
 namespace toda::server {
 class MetricsEndpoint;
@@ -64,30 +82,69 @@ class MetricsExport {
   std::unique_ptr<server::MetricsEndpoint> endpoint_;
 };
 
+// The series of one family that counts now: `m.loss->Set(x)`. bind()
+// replaces it while other threads may be counting.
+template <typename Metric>
+class CurrentSeries {
+ public:
+  Metric* operator->() const { return series_.load(std::memory_order_acquire); }
+  Metric* get() const { return series_.load(std::memory_order_acquire); }
+  void set(Metric* series) { series_.store(series, std::memory_order_release); }
+
+ private:
+  std::atomic<Metric*> series_{nullptr};
+};
+
+// The families whose series follow the current assignment's labels.
+class AssignmentSeries {
+ public:
+  // `current` is set now (to the empty labels' series) and at every bind();
+  // `extra` labels (a phase) are kept on each.
+  void follow(prometheus::Family<prometheus::Gauge>& family, CurrentSeries<prometheus::Gauge>* current,
+              prometheus::Labels extra = {});
+  void follow(prometheus::Family<prometheus::Counter>& family, CurrentSeries<prometheus::Counter>* current,
+              prometheus::Labels extra = {});
+  void follow(prometheus::Family<prometheus::Histogram>& family, CurrentSeries<prometheus::Histogram>* current,
+              const prometheus::Histogram::BucketBoundaries& buckets);
+  // {experiment, stage, rank}: each family's series for these labels, the
+  // previous ones removed.
+  void bind(const std::string& experiment, v1::Stage stage, int rank);
+
+ private:
+  std::mutex mu_;
+  std::vector<std::function<void(const prometheus::Labels&)>> rebind_;
+};
+
 struct TrainerMetrics {
   TrainerMetrics();
+  void bind(const std::string& experiment, v1::Stage stage, int rank) { series.bind(experiment, stage, rank); }
   MetricsExport exported;
-  prometheus::Gauge& loss;
-  prometheus::Gauge& step;
-  prometheus::Counter& samples;
-  prometheus::Histogram& step_seconds;
-  prometheus::Counter& data_wait_seconds;
-  prometheus::Counter& allreduce_seconds;
-  prometheus::Gauge& gpu_memory_bytes;
-  prometheus::Gauge& gpu_memory_peak_bytes;
-  prometheus::Family<prometheus::Counter>& phase_seconds;
-  // The series of one phase (toda::model::StepPhase as an int), made once.
-  prometheus::Counter& phase(int step_phase) { return *phase_series.at(static_cast<std::size_t>(step_phase)); }
-  std::vector<prometheus::Counter*> phase_series;
+  AssignmentSeries series;
+  CurrentSeries<prometheus::Gauge> loss;
+  CurrentSeries<prometheus::Gauge> step;
+  CurrentSeries<prometheus::Counter> samples;
+  CurrentSeries<prometheus::Histogram> step_seconds;
+  CurrentSeries<prometheus::Histogram> step_data_wait_seconds;
+  CurrentSeries<prometheus::Histogram> step_compute_seconds;
+  CurrentSeries<prometheus::Histogram> step_allreduce_seconds;
+  CurrentSeries<prometheus::Counter> data_wait_seconds;
+  CurrentSeries<prometheus::Counter> allreduce_seconds;
+  CurrentSeries<prometheus::Gauge> gpu_memory_bytes;
+  CurrentSeries<prometheus::Gauge> gpu_memory_peak_bytes;
+  // The series of one phase (toda::model::StepPhase as an int).
+  prometheus::Counter& phase(int step_phase) { return *phase_series.at(static_cast<std::size_t>(step_phase)).get(); }
+  std::deque<CurrentSeries<prometheus::Counter>> phase_series;
 };
 
 struct AugmenterMetrics {
   AugmenterMetrics();
+  void bind(const std::string& experiment, v1::Stage stage, int rank) { series.bind(experiment, stage, rank); }
   MetricsExport exported;
-  prometheus::Counter& batches;
-  prometheus::Histogram& augment_seconds;
-  prometheus::Counter& stream_bytes;
-  prometheus::Gauge& queue_depth;
+  AssignmentSeries series;
+  CurrentSeries<prometheus::Counter> batches;
+  CurrentSeries<prometheus::Histogram> augment_seconds;
+  CurrentSeries<prometheus::Counter> stream_bytes;
+  CurrentSeries<prometheus::Gauge> queue_depth;
 };
 
 }  // namespace toda::worker

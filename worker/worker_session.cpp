@@ -86,6 +86,18 @@ void WorkerSession::register_worker() {
 
 void WorkerSession::register_again() { register_worker(); }
 
+grpc::Status WorkerSession::send_logs(v1::SendLogsRequest request, std::chrono::milliseconds deadline) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    request.set_worker_id(worker_id_);
+    request.set_generation(generation_);
+  }
+  v1::SendLogsResponse response;
+  const grpc::Status status = stub_->SendLogs(context(deadline).get(), request, &response);
+  note_failure(status);
+  return status;
+}
+
 std::string WorkerSession::worker_id() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return worker_id_;

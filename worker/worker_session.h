@@ -102,6 +102,11 @@ class WorkerSession {
                 const std::vector<v1::Artifact>& artifacts = {}, const std::vector<v1::ResultRow>& results = {},
                 const v1::StageProfile* profile = nullptr);
 
+  // Sends log lines of one of this worker's assignments (log_shipper.h),
+  // filling in the worker id and generation; the coordinator's answer. A
+  // refusal changes nothing about the lease.
+  grpc::Status send_logs(v1::SendLogsRequest request, std::chrono::milliseconds deadline);
+
   bool aborted(const std::string& assignment_id) const;
   bool lease_lost() const { return lease_lost_.load(); }
   // Re-registers under the same worker id (generation + 1).

@@ -1,5 +1,6 @@
 // Fuzzes toda.v1.Experiments' requests (Submit, Get, List, Cancel, Watch,
-// GetResults) as the coordinator receives them: arbitrary bytes parsed as the
+// GetResults, Resume, Retry, Resubmit, Delete, ListArtifacts,
+// DownloadArtifact, StreamLogs) as the coordinator receives them: arbitrary bytes parsed as the
 // request, then the checks the service runs (the Coordinator's validation,
 // config parsing and path confinement, and the user's ownership rules of
 // access_control.h). rpc_fuzz_support.h has the input layout and the state.
@@ -66,6 +67,34 @@ void write_seeds(const std::string& dir) {
   v1::GetResultsRequest results;
   results.set_id(c.experiment);
   toda::fuzz::write_seed(dir, "results", 5, results);
+  v1::ResumeExperimentRequest resume;
+  resume.set_id(c.experiment);
+  toda::fuzz::write_seed(dir, "resume", 6, resume);
+  v1::RetryExperimentRequest retry;
+  retry.set_id(c.experiment);
+  retry.set_reason("fuzz");
+  toda::fuzz::write_seed(dir, "retry", 7, retry);
+  v1::ResubmitExperimentRequest resubmit;
+  resubmit.set_id(c.experiment);
+  resubmit.add_overrides("seed=8");
+  resubmit.set_idempotency_key("fuzz-resubmit");
+  toda::fuzz::write_seed(dir, "resubmit", 8, resubmit);
+  v1::DeleteExperimentRequest remove;
+  remove.set_id(c.experiment);
+  toda::fuzz::write_seed(dir, "delete", 9, remove);
+  v1::ListArtifactsRequest artifacts;
+  artifacts.set_id(c.experiment);
+  toda::fuzz::write_seed(dir, "artifacts", 10, artifacts);
+  v1::DownloadArtifactRequest download;
+  download.set_id(c.experiment);
+  download.set_path("targetmix/g0/../../../coordinator.db");
+  toda::fuzz::write_seed(dir, "download-escape", 11, download);
+  v1::StreamLogsRequest logs;
+  logs.set_id(c.experiment);
+  logs.set_stage(v1::STAGE_TARGETMIX);
+  logs.set_rank(0);
+  logs.set_tail(5);
+  toda::fuzz::write_seed(dir, "logs", 12, logs);
 }
 
 }  // namespace
@@ -81,7 +110,7 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size == 0) return 0;
-  const int method = data[0] % 6;
+  const int method = data[0] % 13;
   ++data;
   --size;
   auto& c = toda::fuzz::cluster_for_input();
@@ -142,6 +171,70 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       expect_clean_outcome("GetResults", [&] {
         server::require_access(alice(), core.get(r.id()), "read the results of");
         core.results(r.id());
+      });
+      break;
+    }
+    case 6: {
+      v1::ResumeExperimentRequest r;
+      if (!parse(r, data, size)) return 0;
+      expect_clean_outcome("ResumeExperiment", [&] {
+        server::require_access(alice(), core.get(r.id()), "resume");
+        core.resume(r, alice().name);
+      });
+      break;
+    }
+    case 7: {
+      v1::RetryExperimentRequest r;
+      if (!parse(r, data, size)) return 0;
+      expect_clean_outcome("RetryExperiment", [&] {
+        server::require_access(alice(), core.get(r.id()), "retry");
+        core.retry(r, alice().name);
+      });
+      break;
+    }
+    case 8: {
+      v1::ResubmitExperimentRequest r;
+      if (!parse(r, data, size)) return 0;
+      expect_clean_outcome("ResubmitExperiment", [&] {
+        server::require_access(alice(), core.get(r.id()), "resubmit");
+        const auto response = core.resubmit(r, alice().name);
+        if (response.experiment().owner() != alice().name) std::abort();
+      });
+      break;
+    }
+    case 9: {
+      v1::DeleteExperimentRequest r;
+      if (!parse(r, data, size)) return 0;
+      expect_clean_outcome("DeleteExperiment", [&] {
+        server::require_access(alice(), core.get(r.id()), "delete");
+        core.remove(r);
+      });
+      break;
+    }
+    case 10: {
+      v1::ListArtifactsRequest r;
+      if (!parse(r, data, size)) return 0;
+      expect_clean_outcome("ListArtifacts", [&] {
+        server::require_access(alice(), core.get(r.id()), "list the artifacts of");
+        core.list_artifacts(r.id());
+      });
+      break;
+    }
+    case 11: {
+      v1::DownloadArtifactRequest r;
+      if (!parse(r, data, size)) return 0;
+      expect_clean_outcome("DownloadArtifact", [&] {
+        server::require_access(alice(), core.get(r.id()), "download");
+        core.download_artifact(r, [](const v1::ArtifactChunk&) { return false; });
+      });
+      break;
+    }
+    case 12: {
+      v1::StreamLogsRequest r;
+      if (!parse(r, data, size)) return 0;
+      expect_clean_outcome("StreamLogs", [&] {
+        server::require_access(alice(), core.get(r.id()), "read the logs of");
+        core.stream_logs(r, [](const v1::LogBatch&) { return false; }, [] { return true; });
       });
       break;
     }

@@ -1,5 +1,5 @@
 // Fuzzes toda.v1.Workers' requests (RegisterWorker, Heartbeat, GetAssignment,
-// ReportProgress, CompleteAssignment, DeregisterWorker, ListWorkers) as the
+// ReportProgress, CompleteAssignment, DeregisterWorker, ListWorkers, SendLogs) as the
 // coordinator receives them: arbitrary bytes parsed as the request, then the
 // Coordinator's checks and state changes. rpc_fuzz_support.h has the input
 // layout and the state the requests meet.
@@ -86,6 +86,16 @@ void write_seeds(const std::string& dir) {
   v1::ListWorkersRequest list;
   list.set_include_lost(true);
   toda::fuzz::write_seed(dir, "list", 6, list);
+  v1::SendLogsRequest logs;
+  logs.set_worker_id(c.trainer);
+  logs.set_generation(c.trainer_generation);
+  logs.set_assignment_id(c.assignment);
+  logs.set_dropped_lines(2);
+  auto* line = logs.add_lines();
+  line->set_time_unix_ms(1);
+  line->set_level("warning");
+  line->set_text("a log line");
+  toda::fuzz::write_seed(dir, "send-logs", 7, logs);
 }
 
 }  // namespace
@@ -101,7 +111,7 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size == 0) return 0;
-  const int method = data[0] % 7;
+  const int method = data[0] % 8;
   ++data;
   --size;
   auto& core = *toda::fuzz::cluster_for_input().coordinator;
@@ -150,6 +160,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       v1::ListWorkersRequest r;
       if (!parse(r, data, size)) return 0;
       expect_clean_outcome("ListWorkers", [&] { core.list_workers(r); });
+      break;
+    }
+    case 7: {
+      v1::SendLogsRequest r;
+      if (!parse(r, data, size)) return 0;
+      expect_clean_outcome("SendLogs", [&] { core.send_logs(r); });
       break;
     }
   }

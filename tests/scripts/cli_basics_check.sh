@@ -43,6 +43,12 @@ comp() {
 [[ "$(comp toda plot cu)" == "curve" ]] || fail "completion of 'toda plot cu': '$(comp toda plot cu)'"
 [[ " $(comp toda status --u) " == *" --utc "* ]] || fail "completion of 'toda status --u': '$(comp toda status --u)'"
 [[ " $(comp toda plot curve --) " == *" --log "* ]] || fail "completion of 'toda plot curve --'"
+[[ "$(comp toda lo)" == "logs" ]] || fail "completion of 'toda lo': '$(comp toda lo)'"
+[[ " $(comp toda re) " == *" retry "* && " $(comp toda re) " == *" resubmit "* ]] ||
+  fail "completion of 'toda re': '$(comp toda re)'"
+[[ " $(comp toda logs --f) " == *" --follow "* ]] || fail "completion of 'toda logs --f': '$(comp toda logs --f)'"
+[[ " $(comp toda artifacts --d) " == *" --download "* ]] || fail "completion of 'toda artifacts --d'"
+[[ " $(comp toda list --w) " == *" --watch "* ]] || fail "completion of 'toda list --w'"
 [[ "$("$TODA" completion zsh)" == *bashcompinit* ]] || fail "toda completion zsh has no bashcompinit"
 set +e
 "$TODA" completion fish > /dev/null 2>&1; rc=$?

@@ -7,6 +7,10 @@
 #     artifacts (checkpoints, the pseudo-label artifact, metrics.json);
 #   - that both trainers' parameters were bit-identical after every step of
 #     both training stages (per-step hashes, --check-parameters);
+#   - with `toda-coordinator` (no LibTorch) on the cluster's database: that
+#     `toda logs` has every worker's lines of every stage, filtered by stage
+#     and rank, and that `toda artifacts` lists the checkpoints and
+#     downloads a file byte for byte;
 #   - that the final model matches a single-process `toda run` of the same
 #     config (same global batch, seeds and samples) within tolerance, and
 #     that a one-trainer cluster reproduces `toda run` bit for bit (the
@@ -19,9 +23,10 @@
 set -euo pipefail
 toda="$1"; src="$2"; python="${3:-python3}"
 work="$(mktemp -d)"
-up_pid=""
+up_pid=""; coordinator_pid=""
 cleanup() {
   if [[ -n "$up_pid" ]] && kill -0 "$up_pid" 2>/dev/null; then kill -TERM "$up_pid"; wait "$up_pid" || true; fi
+  if [[ -n "$coordinator_pid" ]]; then kill -TERM "$coordinator_pid" 2>/dev/null; wait "$coordinator_pid" || true; fi
   rm -rf "$work"
 }
 trap cleanup EXIT
@@ -49,6 +54,35 @@ for f in targetmix/g0/checkpoints/latest.pt pseudo_label/g0/pseudo_labels.todapl
          evaluate/g0/metrics.json; do
   [[ -s "$exp/$f" ]] || fail "artifact $f missing"
 done
+
+# 1b. The workers' logs and the artifacts, through a LibTorch-free coordinator on the cluster's state.
+coordinator_bin="$(dirname "$toda")/toda-coordinator"
+if ldd "$coordinator_bin" | grep -q libtorch; then fail "toda-coordinator links LibTorch"; fi
+"$coordinator_bin" --listen 127.0.0.1:0 --db "$work/cluster/coordinator.db" --artifacts "$work/cluster/artifacts" \
+  --metrics-port -1 >"$work/coordinator.out" 2>"$work/coordinator.err" &
+coordinator_pid=$!
+for _ in $(seq 100); do grep -q "listening on" "$work/coordinator.out" && break; sleep 0.1; done
+address=$(sed -n 's/^toda coordinator listening on \([^, ]*\).*/\1/p' "$work/coordinator.out")
+[[ -n "$address" ]] || { cat "$work/coordinator.err"; fail "toda-coordinator did not start"; }
+ctl=(--coordinator "$address")
+"$toda" logs exp-000001 "${ctl[@]}" >"$work/logs.txt" || fail "toda logs failed"
+for who in "targetmix g0 trainer r0" "targetmix g0 trainer r1" "targetmix g0 augmenter r0" "advmix g0 trainer r1" \
+           "pseudo_label g0 trainer r0" "evaluate g0 trainer r0"; do
+  grep -q "  $who  " "$work/logs.txt" || fail "toda logs has no line of $who"
+done
+"$toda" logs exp-000001 --stage advmix --rank 1 "${ctl[@]}" >"$work/logs_advmix.txt" || fail "toda logs --stage failed"
+[[ -s "$work/logs_advmix.txt" ]] || fail "toda logs --stage advmix --rank 1 is empty"
+if grep -v "  advmix g0 [a-z]* r1  " "$work/logs_advmix.txt" | grep -q .; then fail "toda logs --stage advmix --rank 1 has other lines"; fi
+echo "toda logs: $(wc -l <"$work/logs.txt") lines from every worker of every stage"
+"$toda" artifacts exp-000001 "${ctl[@]}" >"$work/artifacts.txt" || fail "toda artifacts failed"
+grep -Eq "^targetmix/g0/checkpoints/step_[0-9]+[.]pt +checkpoint +targetmix g0" "$work/artifacts.txt" ||
+  { cat "$work/artifacts.txt"; fail "toda artifacts does not list the stage-1 checkpoint"; }
+"$toda" artifacts exp-000001 --download "$work/download" --path advmix/g0/checkpoints/latest.pt "${ctl[@]}" \
+  >/dev/null || fail "toda artifacts --download failed"
+cmp "$work/download/advmix/g0/checkpoints/latest.pt" "$exp/advmix/g0/checkpoints/latest.pt" ||
+  fail "the downloaded checkpoint differs"
+kill -TERM "$coordinator_pid"; wait "$coordinator_pid" || fail "toda-coordinator exited non-zero after SIGTERM"
+coordinator_pid=""
 
 # 2. Bit-identical parameters after every step, on both ranks, in both training stages.
 for stage in targetmix advmix; do

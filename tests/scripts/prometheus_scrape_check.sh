@@ -4,7 +4,9 @@
 #   - `promtool check config` accepts deploy/prometheus/prometheus.yml;
 #   - every process serves /metrics, and `promtool check metrics` passes on
 #     each (the trainer and augmenter names of worker/worker_metrics.h are
-#     there);
+#     there, and every process's process_* series and toda_build_info);
+#   - every metric name the Grafana dashboard's expressions and variables
+#     name (deploy/grafana/dashboards/toda.json) is one the processes export;
 #   - a Prometheus server scraping the five targets reports each one up;
 #   - SIGTERM stops the cluster with every worker reaped (no orphans).
 #   prometheus_scrape_check.sh TODA_EXE SOURCE_DIR
@@ -54,7 +56,45 @@ for port in "${ports[3]}" "${ports[4]}"; do
     grep -q "^$name" "$work/metrics_$port.txt" || fail "trainer on $port lacks $name"
   done
 done
+for port in "${ports[@]}"; do
+  for name in process_cpu_seconds_total process_resident_memory_bytes process_open_fds process_start_time_seconds \
+              toda_build_info; do
+    grep -q "^$name" "$work/metrics_$port.txt" || fail "the process on $port lacks $name"
+  done
+done
+grep -q '^toda_rpc_in_flight{method="SubmitExperiment",service="toda.v1.Experiments"}' "$work/metrics_${ports[0]}.txt" ||
+  fail "coordinator lacks toda_rpc_in_flight"
+for port in "${ports[3]}" "${ports[4]}"; do
+  for name in toda_trainer_step_data_wait_seconds_bucket toda_trainer_step_compute_seconds_bucket \
+              toda_trainer_step_allreduce_seconds_bucket; do
+    grep -q "^$name" "$work/metrics_$port.txt" || fail "trainer on $port lacks $name"
+  done
+done
 echo "promtool check metrics: ok on all ${#ports[@]} processes"
+
+# Every metric the dashboard names is exported by one of the processes.
+cat "$work"/metrics_*.txt >"$work/all_metrics.txt"
+python3 - "$src/deploy/grafana/dashboards/toda.json" "$work/all_metrics.txt" <<'PY' || fail "the dashboard names metrics no process exports"
+import json, re, sys
+dashboard = json.load(open(sys.argv[1]))
+exported = {re.match(r"[a-zA-Z_:][a-zA-Z0-9_:]*", line).group(0)
+            for line in open(sys.argv[2]) if line.strip() and not line.startswith("#")}
+exprs = []
+def walk(node):
+    if isinstance(node, dict):
+        for key, value in node.items():
+            if key in ("expr", "definition") and isinstance(value, str):
+                exprs.append(value)
+            walk(value)
+    elif isinstance(node, list):
+        for value in node:
+            walk(value)
+walk(dashboard)
+names = {n for e in exprs for n in re.findall(r"\b((?:toda|process)_[a-z0-9_]+)", e)}
+missing = sorted(names - exported)
+print(f"dashboard: {len(exprs)} expressions name {len(names)} metrics", "" if not missing else f"; not exported: {missing}")
+sys.exit(1 if missing or not names else 0)
+PY
 
 # A real Prometheus server scrapes all five.
 prom_port=$(free_port)

@@ -218,6 +218,100 @@ TEST_F(AccessControlTest, AForeignResumeIsRefusedAndChangesNothing) {
   EXPECT_TRUE(resume("admin-token").ok());  // an admin may resume anyone's
 }
 
+// retry, resubmit, delete, artifacts, downloads and logs: the owner or an
+// admin only; a refusal changes nothing and sends no byte of a file.
+TEST_F(AccessControlTest, TheToolboxVerbsAreTheOwnersAndTheAdminsOnly) {
+  const std::string id = submit_ok("alice-token");
+  ASSERT_TRUE(cancel("alice-token", id).ok());
+  std::filesystem::create_directories(dir_.path + "/artifacts/" + id + "/targetmix/g0");
+  std::ofstream(dir_.path + "/artifacts/" + id + "/targetmix/g0/latest.pt") << "alice's weights";
+  auto retry = [&](const std::string& token) {
+    v1::RetryExperimentRequest request;
+    request.set_id(id);
+    v1::Experiment e;
+    grpc::ClientContext context;
+    return experiments(token)->RetryExperiment(with_deadline(context), request, &e);
+  };
+  auto resubmit = [&](const std::string& token, v1::SubmitExperimentResponse* out = nullptr) {
+    v1::ResubmitExperimentRequest request;
+    request.set_id(id);
+    v1::SubmitExperimentResponse response;
+    grpc::ClientContext context;
+    const auto status = experiments(token)->ResubmitExperiment(with_deadline(context), request, &response);
+    if (out) *out = response;
+    return status;
+  };
+  auto remove = [&](const std::string& token) {
+    v1::DeleteExperimentRequest request;
+    request.set_id(id);
+    v1::DeleteExperimentResponse response;
+    grpc::ClientContext context;
+    return experiments(token)->DeleteExperiment(with_deadline(context), request, &response);
+  };
+  auto artifacts = [&](const std::string& token) {
+    v1::ListArtifactsRequest request;
+    request.set_id(id);
+    v1::ListArtifactsResponse response;
+    grpc::ClientContext context;
+    return experiments(token)->ListArtifacts(with_deadline(context), request, &response);
+  };
+  auto download = [&](const std::string& token, std::string* bytes) {
+    v1::DownloadArtifactRequest request;
+    request.set_id(id);
+    request.set_path("targetmix/g0/latest.pt");
+    grpc::ClientContext context;
+    auto reader = experiments(token)->DownloadArtifact(with_deadline(context), request);
+    v1::ArtifactChunk chunk;
+    while (reader->Read(&chunk)) *bytes += chunk.data();
+    return reader->Finish();
+  };
+  auto logs = [&](const std::string& token) {
+    v1::StreamLogsRequest request;
+    request.set_id(id);
+    grpc::ClientContext context;
+    auto reader = experiments(token)->StreamLogs(with_deadline(context), request);
+    v1::LogBatch batch;
+    while (reader->Read(&batch)) {
+    }
+    return reader->Finish();
+  };
+  for (const std::string token : {"bob-token", "worker-token"}) {
+    EXPECT_EQ(retry(token).error_code(), grpc::StatusCode::PERMISSION_DENIED) << token;
+    EXPECT_EQ(resubmit(token).error_code(), grpc::StatusCode::PERMISSION_DENIED) << token;
+    EXPECT_EQ(remove(token).error_code(), grpc::StatusCode::PERMISSION_DENIED) << token;
+    EXPECT_EQ(artifacts(token).error_code(), grpc::StatusCode::PERMISSION_DENIED) << token;
+    std::string bytes;
+    EXPECT_EQ(download(token, &bytes).error_code(), grpc::StatusCode::PERMISSION_DENIED) << token;
+    EXPECT_TRUE(bytes.empty()) << token;
+    EXPECT_EQ(logs(token).error_code(), grpc::StatusCode::PERMISSION_DENIED) << token;
+  }
+  EXPECT_EQ(retry("").error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  v1::Experiment e;
+  ASSERT_TRUE(get("alice-token", id, &e).ok());
+  EXPECT_EQ(e.state(), v1::EXPERIMENT_STATE_CANCELLED);
+  EXPECT_EQ(list("admin-token").experiments_size(), 1);
+  EXPECT_TRUE(std::filesystem::exists(dir_.path + "/artifacts/" + id + "/targetmix/g0/latest.pt"));
+
+  EXPECT_TRUE(artifacts("alice-token").ok());
+  std::string bytes;
+  EXPECT_TRUE(download("alice-token", &bytes).ok());
+  EXPECT_EQ(bytes, "alice's weights");
+  EXPECT_TRUE(logs("alice-token").ok());
+  // A resubmission belongs to whoever made it; bob cannot read alice's copy.
+  v1::SubmitExperimentResponse copy;
+  ASSERT_TRUE(resubmit("admin-token", &copy).ok());
+  EXPECT_EQ(copy.experiment().owner(), "root");
+  EXPECT_EQ(copy.experiment().resubmitted_from(), id);
+  ASSERT_TRUE(resubmit("alice-token", &copy).ok());
+  EXPECT_EQ(copy.experiment().owner(), "alice");
+  EXPECT_EQ(get("bob-token", copy.experiment().id()).error_code(), grpc::StatusCode::PERMISSION_DENIED);
+  ASSERT_TRUE(retry("alice-token").ok());
+  ASSERT_TRUE(cancel("admin-token", id).ok());
+  EXPECT_TRUE(remove("admin-token").ok());  // an admin may delete anyone's
+  EXPECT_EQ(get("alice-token", id).error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_FALSE(std::filesystem::exists(dir_.path + "/artifacts/" + id));
+}
+
 TEST_F(AccessControlTest, EachRoleIsAllowedItsServiceAndRefusedTheOther) {
   // A worker may not use the Experiments service.
   EXPECT_EQ(submit("worker-token", kTinyConfig).error_code(), grpc::StatusCode::PERMISSION_DENIED);
@@ -380,12 +474,18 @@ TEST(OwnerMigration, ADatabaseFromBeforeOwnersOpensAndKeepsItsExperiments) {
     SqliteDb db(options.db_path);
     db.exec("ALTER TABLE experiments DROP COLUMN owner");
     db.exec("DROP TABLE stage_profiles");
+    db.exec("DROP TABLE logs");
+    db.exec("DROP TABLE log_drops");
+    db.exec("DROP TABLE counters");
     db.exec("PRAGMA user_version = 1");
   }
   {
     CoordinatorStore store(options.db_path);
     EXPECT_EQ(store.schema_version(), CoordinatorStore::kSchemaVersion);
     EXPECT_TRUE(store.profiles(id).empty());  // v3's table exists now
+    EXPECT_TRUE(store.logs_after(id, 0, v1::STAGE_UNSPECIFIED, -1, 10).empty());  // and v4's
+    EXPECT_EQ(store.dropped_logs(id), 0);
+    EXPECT_EQ(store.max_experiment_seq(), 1);
   }
   Coordinator coordinator(options);
   const auto e = coordinator.get(id);

@@ -372,6 +372,218 @@ TEST_F(ControlCommandsTest, ResultsProfilePrintsWhereEachStageSpentItsTime) {
   EXPECT_NE(run.err.find("nonsense"), std::string::npos) << run.err;
 }
 
+// Sends log lines as a worker's LogShipper would, over the real Workers RPC.
+grpc::Status send_logs(FakeWorker& worker, const std::string& assignment_id, const std::vector<std::string>& texts,
+                       const std::string& level = "info", std::int64_t dropped = 0) {
+  v1::SendLogsRequest request;
+  request.set_worker_id(worker.id());
+  request.set_generation(worker.generation());
+  request.set_assignment_id(assignment_id);
+  request.set_dropped_lines(dropped);
+  for (const auto& t : texts) {
+    auto* line = request.add_lines();
+    line->set_time_unix_ms(1'766'000'000'000);
+    line->set_level(level);
+    line->set_text(t);
+  }
+  v1::SendLogsResponse response;
+  grpc::ClientContext context;
+  return worker.stub().SendLogs(with_deadline(context), request, &response);
+}
+
+// toda logs (filters, tail, follow), artifacts (list, checked download,
+// paths that lead out refused), delete (refused while live), retry (from
+// the start, nothing of the earlier run read), resubmit (with --set; a bad
+// one queues nothing), list --watch.
+TEST_F(ControlCommandsTest, LogsArtifactsDeleteRetryResubmitAndListWatch) {
+  ASSERT_EQ(ctl({"submit", config_, "--set", "service.max_attempts=1"}).code, 0);
+  FakeWorker trainer(address_, v1::WORKER_ROLE_TRAINER);
+  ASSERT_TRUE(trainer.register_worker().ok());
+  trainer.start_heartbeats();
+  const auto a = trainer.take_assignment();
+  ASSERT_TRUE(send_logs(trainer, a.assignment_id(), {"loading the val split", "evaluating 40 frames"}).ok());
+  ASSERT_TRUE(send_logs(trainer, a.assignment_id(), {"the disk is slow"}, "warning").ok());
+  // Malformed batches are refused whole and change nothing.
+  auto bad = send_logs(trainer, a.assignment_id(), {"x"}, "loud");
+  EXPECT_EQ(bad.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(bad.error_message().find("'loud'"), std::string::npos) << bad.error_message();
+  EXPECT_EQ(send_logs(trainer, a.assignment_id(), std::vector<std::string>(1001, "y")).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(send_logs(trainer, "exp-000001/evaluate/g0/trainer7", {"z"}).error_code(), grpc::StatusCode::NOT_FOUND);
+  // A line longer than the limit is cut, marked, and still valid UTF-8.
+  ASSERT_TRUE(send_logs(trainer, a.assignment_id(), {std::string(9000, 'a') + "\xc3\xa9"}).ok());
+
+  auto run = ctl({"logs", "exp-000001"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_NE(run.out.find("evaluate g0 trainer r0  info  loading the val split\n"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("warning  the disk is slow\n"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find(" [cut]\n"), std::string::npos);
+  EXPECT_EQ(run.out.find("loud"), std::string::npos);
+  EXPECT_EQ(std::count(run.out.begin(), run.out.end(), '\n'), 4) << run.out;
+  EXPECT_LT(run.out.find("loading"), run.out.find("evaluating"));
+  run = ctl({"logs", "exp-000001", "--tail", "2", "--stage", "evaluate", "--rank", "0"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_EQ(run.out.find("evaluating"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("the disk is slow"), std::string::npos) << run.out;
+  EXPECT_TRUE(ctl({"logs", "exp-000001", "--rank", "1"}).out.empty());
+  EXPECT_TRUE(ctl({"logs", "exp-000001", "--stage", "targetmix"}).out.empty());
+  run = ctl({"logs", "exp-000001", "--stage", "stage9"});
+  EXPECT_EQ(run.code, 1);
+  EXPECT_NE(run.err.find("'stage9' is not a stage"), std::string::npos) << run.err;
+  run = ctl({"logs", "exp-000404"});
+  EXPECT_EQ(run.code, 1);
+  EXPECT_NE(run.err.find("NOT_FOUND"), std::string::npos) << run.err;
+  run = ctl({"logs", "exp-000001", "--json", "--tail", "1"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_EQ(nlohmann::json::parse(run.out)["worker_id"], trainer.id());
+
+  // A live experiment cannot be deleted.
+  run = ctl({"delete", "exp-000001"});
+  EXPECT_EQ(run.code, 1);
+  EXPECT_NE(run.err.find("FAILED_PRECONDITION"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("cancel it first"), std::string::npos) << run.err;
+
+  // The stage writes a results file and fails; `logs --follow` sees the
+  // last line and ends once the experiment is final.
+  const std::string metrics_file = a.output_dir() + "/metrics.json";
+  std::string payload;
+  for (int i = 0; i < 70000; ++i) payload += std::to_string(i % 10);  // several chunks
+  std::ofstream(metrics_file) << payload;
+  CliRun followed;
+  std::thread follow([&] { followed = ctl({"logs", "exp-000001", "-f", "--tail", "1"}); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(400));
+  ASSERT_TRUE(send_logs(trainer, a.assignment_id(), {"giving up"}, "error").ok());
+  v1::Artifact results;
+  results.set_kind(v1::ARTIFACT_KIND_RESULTS);
+  results.set_uri(metrics_file);
+  v1::CompleteAssignmentResponse done;
+  ASSERT_TRUE(trainer.complete(a.assignment_id(), false, &done, {results}, {}, true, "out of patience").ok());
+  follow.join();
+  EXPECT_EQ(followed.code, 0) << followed.err;
+  EXPECT_NE(followed.out.find("error  giving up\n"), std::string::npos) << followed.out;
+
+  run = ctl({"artifacts", "exp-000001"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_NE(run.out.find("evaluate/g0/metrics.json  results  evaluate g0"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("68.4 KiB"), std::string::npos) << run.out;
+  run = ctl({"artifacts", "exp-000001", "--json"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_EQ(nlohmann::json::parse(run.out)["files"][0]["size_bytes"], "70000");  // int64 as a JSON string
+  const std::string downloads = dir_.path + "/downloads";
+  run = ctl({"artifacts", "exp-000001", "--download", downloads});
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_NE(run.out.find("sha256 ok"), std::string::npos) << run.out;
+  std::ifstream got(downloads + "/evaluate/g0/metrics.json");
+  EXPECT_EQ(std::string(std::istreambuf_iterator<char>(got), {}), payload);
+  EXPECT_FALSE(std::filesystem::exists(downloads + "/evaluate/g0/metrics.json.part"));
+  run = ctl({"artifacts", "exp-000001", "--download", downloads, "--path", "nope.pt"});
+  EXPECT_EQ(run.code, 1);
+  EXPECT_NE(run.err.find("'nope.pt' is not one of exp-000001's artifacts"), std::string::npos) << run.err;
+  // Paths that lead outside the experiment's folder are refused by the coordinator.
+  std::filesystem::create_symlink(dir_.path + "/coordinator.db", a.output_dir() + "/escape");
+  auto experiments = v1::Experiments::NewStub(rpc::make_channel(address_));
+  auto download = [&](const std::string& path) {
+    v1::DownloadArtifactRequest request;
+    request.set_id("exp-000001");
+    request.set_path(path);
+    grpc::ClientContext context;
+    auto reader = experiments->DownloadArtifact(with_deadline(context), request);
+    v1::ArtifactChunk chunk;
+    std::string bytes;
+    while (reader->Read(&chunk)) bytes += chunk.data();
+    const auto status = reader->Finish();
+    EXPECT_TRUE(status.ok() || bytes.empty()) << path;
+    return status;
+  };
+  for (const std::string path : {"../coordinator.db", "/etc/passwd", "evaluate/g0/escape", "", "evaluate/./g0/metrics.json"}) {
+    EXPECT_EQ(download(path).error_code(), grpc::StatusCode::INVALID_ARGUMENT) << path;
+  }
+  EXPECT_EQ(download("evaluate/g0/missing.pt").error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_TRUE(download("evaluate/g0/metrics.json").ok());
+  std::filesystem::remove(a.output_dir() + "/escape");
+
+  // retry: the first stage again at a new generation, reading nothing of
+  // the failed run.
+  run = ctl({"retry", "exp-000001", "--reason", "new disk"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  // (The idle trainer may have it already: QUEUED, or EVALUATE and running.)
+  EXPECT_EQ(run.out.find("exp-000001  "), 0u) << run.out;
+  EXPECT_NE(run.out.find("(stage evaluate, attempt g1 "), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find(", from the start)\n"), std::string::npos) << run.out;
+  const auto again = trainer.take_assignment();
+  EXPECT_EQ(again.generation(), 1);
+  EXPECT_EQ(again.inputs_size(), 0);
+  EXPECT_EQ(again.start_step(), 0);
+  ASSERT_TRUE(trainer.complete(again.assignment_id(), true, &done).ok());
+  // The trainer leaves, so that what is submitted next stays queued.
+  trainer.stop_heartbeats();
+  {
+    v1::DeregisterWorkerRequest request;
+    request.set_worker_id(trainer.id());
+    request.set_generation(trainer.generation());
+    v1::DeregisterWorkerResponse response;
+    grpc::ClientContext context;
+    ASSERT_TRUE(trainer.stub().DeregisterWorker(with_deadline(context), request, &response).ok());
+  }
+  run = ctl({"status", "exp-000001"});
+  EXPECT_NE(run.out.find("SUCCEEDED"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("evaluate g0 failed"), std::string::npos) << run.out;
+  run = ctl({"retry", "exp-000001"});
+  EXPECT_EQ(run.code, 1);
+  EXPECT_NE(run.err.find("only FAILED or CANCELLED experiments can be retried"), std::string::npos) << run.err;
+
+  // resubmit: a new experiment from the submitted config, the earlier
+  // overrides and then the new ones; a bad --set queues nothing.
+  run = ctl({"resubmit", "exp-000001", "--set", "seed=9"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_EQ(run.out, "exp-000002  cli-test  QUEUED  (resubmitted from exp-000001)\n");
+  run = ctl({"status", "exp-000002", "--json"});
+  const auto copy = nlohmann::json::parse(run.out);
+  EXPECT_EQ(copy["resubmitted_from"], "exp-000001");
+  EXPECT_EQ(copy["overrides"], nlohmann::json({"service.max_attempts=1", "seed=9"}));
+  EXPECT_NE(copy["config_yaml"].get<std::string>().find("seed: 9"), std::string::npos);
+  run = ctl({"resubmit", "exp-000001", "--set", "stage1.epochs=-1"});
+  EXPECT_EQ(run.code, 1);
+  EXPECT_NE(run.err.find("stage1.epochs"), std::string::npos) << run.err;
+  run = ctl({"resubmit", "exp-000001", "--set", "novalue"});
+  EXPECT_EQ(run.code, 1);
+  EXPECT_NE(run.err.find("INVALID_ARGUMENT"), std::string::npos) << run.err;
+  run = ctl({"resubmit", "exp-000404"});
+  EXPECT_EQ(run.code, 1);
+  EXPECT_NE(run.err.find("NOT_FOUND"), std::string::npos) << run.err;
+  run = ctl({"list", "--json"});
+  EXPECT_EQ(nlohmann::json::parse(run.out)["experiments"].size(), 2u);
+
+  // list --watch: refreshed until --timeout.
+  const auto start = std::chrono::steady_clock::now();
+  run = ctl({"list", "--watch", "--interval", "0.3", "--timeout", "1"});
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  ASSERT_EQ(run.code, 0) << run.err;
+  std::size_t tables = 0;
+  for (std::size_t at = run.out.find("ID "); at != std::string::npos; at = run.out.find("ID ", at + 1)) ++tables;
+  EXPECT_GE(tables, 3u) << run.out;
+  EXPECT_LT(seconds, 2.5);
+
+  // delete: the newest one (its id is never handed out again), then the
+  // first with its artifacts.
+  ASSERT_EQ(ctl({"cancel", "exp-000002"}).code, 0);
+  run = ctl({"delete", "exp-000002"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_EQ(run.out, "exp-000002 deleted (0 artifact file(s), 0 B)\n");
+  ASSERT_EQ(ctl({"submit", config_}).out, "exp-000003  cli-test  QUEUED\n");
+  run = ctl({"delete", "exp-000001"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_EQ(run.out, "exp-000001 deleted (1 artifact file(s), 68.4 KiB)\n");
+  EXPECT_FALSE(std::filesystem::exists(dir_.path + "/artifacts/exp-000001"));
+  EXPECT_EQ(ctl({"status", "exp-000001"}).code, 1);
+  EXPECT_EQ(ctl({"logs", "exp-000001"}).code, 1);
+  EXPECT_EQ(ctl({"delete", "exp-000001"}).code, 1);
+  // Lines for the deleted experiment are refused, not stored.
+  FakeWorker late(address_, v1::WORKER_ROLE_TRAINER);
+  ASSERT_TRUE(late.register_worker().ok());
+  EXPECT_EQ(send_logs(late, a.assignment_id(), {"late"}).error_code(), grpc::StatusCode::NOT_FOUND);
+}
+
 std::vector<std::string> joined(std::vector<std::string> a, const std::vector<std::string>& b) {
   a.insert(a.end(), b.begin(), b.end());
   return a;

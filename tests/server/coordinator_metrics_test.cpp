@@ -7,10 +7,12 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <ctime>
 #include <fstream>
 #include <regex>
 
 #include "server/metrics_endpoint.h"
+#include "server/process_metrics.h"
 #include "server_test_support.h"
 
 namespace toda::server {
@@ -105,16 +107,111 @@ TEST(CoordinatorMetrics, ScrapedFromARunningCoordinator) {
   EXPECT_NE(text.find("# TYPE toda_rpc_requests_total counter"), std::string::npos);
   EXPECT_NE(text.find("# TYPE toda_experiments gauge"), std::string::npos);
   EXPECT_NE(response.find("Content-Type: text/plain; version=0.0.4"), std::string::npos);
-  // Every metric name the coordinator exports carries the toda_ prefix.
+  // Every metric name the coordinator exports carries the toda_ prefix,
+  // but the standard process collector's.
   std::istringstream lines(text);
   std::string line;
   int toda_samples = 0;
   while (std::getline(lines, line)) {
-    if (line.empty() || line[0] == '#') continue;
+    if (line.empty() || line[0] == '#' || line.compare(0, 8, "process_") == 0) continue;
     EXPECT_EQ(line.compare(0, 5, "toda_"), 0) << line;
     ++toda_samples;
   }
   EXPECT_GT(toda_samples, 14);
+}
+
+// The process collector's series, the build, RPCs in flight and open
+// streams per service and method, and the log lines stored and dropped.
+TEST(CoordinatorMetrics, ProcessBuildOpenCallsAndLogLines) {
+  ScratchDir dir("metrics_process");
+  auto options = loopback_options(dir);
+  options.metrics_port = 0;
+  options.coordinator.max_log_lines_per_experiment = 3;
+  CoordinatorServer server(options);
+  set_process_build_info("9.9.9", "abc1234");
+  const auto scrape = [&] {
+    const std::string response = http_get(server.metrics_port(), "/metrics");
+    return response.substr(response.find("\r\n\r\n") + 4);
+  };
+  std::string text = scrape();
+  EXPECT_EQ(sample(text, "toda_build_info{commit=\"abc1234\",version=\"9.9.9\"}"), 1) << text;
+  EXPECT_GT(sample(text, "process_resident_memory_bytes"), 1e6);
+  EXPECT_GT(sample(text, "process_virtual_memory_bytes"), sample(text, "process_resident_memory_bytes"));
+  EXPECT_GT(sample(text, "process_open_fds"), 3);
+  EXPECT_GT(sample(text, "process_max_fds"), sample(text, "process_open_fds"));
+  EXPECT_GE(sample(text, "process_cpu_seconds_total"), 0);
+  const double start = sample(text, "process_start_time_seconds");
+  const double now = static_cast<double>(std::time(nullptr));
+  EXPECT_GT(start, now - 24 * 3600);
+  EXPECT_LE(start, now + 1);
+  EXPECT_NE(text.find("# TYPE process_cpu_seconds_total counter"), std::string::npos);
+  for (const char* m : {"SubmitExperiment", "StreamLogs", "DownloadArtifact", "RetryExperiment"}) {
+    EXPECT_EQ(sample(text, std::string("toda_rpc_in_flight{method=\"") + m + "\",service=\"toda.v1.Experiments\"}"), 0)
+        << m;
+  }
+  EXPECT_EQ(sample(text, "toda_rpc_in_flight{method=\"SendLogs\",service=\"toda.v1.Workers\"}"), 0);
+  EXPECT_EQ(sample(text, "toda_rpc_open_streams{method=\"WatchExperiment\",service=\"toda.v1.Experiments\"}"), 0);
+  EXPECT_EQ(sample(text, "toda_rpc_open_streams{method=\"SubmitExperiment\",service=\"toda.v1.Experiments\"}"), -1);
+  EXPECT_EQ(sample(text, "toda_log_lines_dropped_total{reason=\"cap\"}"), 0);
+
+  // An open watch is in flight and an open stream until it ends.
+  auto experiments = v1::Experiments::NewStub(rpc::make_channel(server.target()));
+  const auto id = submit(*experiments, "stages: [evaluate]\nservice: {augmenters: 0}\n").experiment().id();
+  grpc::ClientContext watch_context;
+  v1::WatchExperimentRequest watch_request;
+  watch_request.set_id(id);
+  auto watch = experiments->WatchExperiment(&watch_context, watch_request);
+  v1::ExperimentEvent snapshot;
+  ASSERT_TRUE(watch->Read(&snapshot));
+  text = scrape();
+  EXPECT_EQ(sample(text, "toda_rpc_open_streams{method=\"WatchExperiment\",service=\"toda.v1.Experiments\"}"), 1);
+  EXPECT_EQ(sample(text, "toda_rpc_in_flight{method=\"WatchExperiment\",service=\"toda.v1.Experiments\"}"), 1);
+  watch_context.TryCancel();
+  (void)watch->Finish();
+  for (int i = 0; i < 50 && sample(text, "toda_rpc_open_streams{method=\"WatchExperiment\",service=\"toda.v1.Experiments\"}") != 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    text = scrape();
+  }
+  EXPECT_EQ(sample(text, "toda_rpc_open_streams{method=\"WatchExperiment\",service=\"toda.v1.Experiments\"}"), 0);
+
+  // Five lines against a cap of three, and four the worker's queue dropped.
+  FakeWorker trainer(server.target(), v1::WORKER_ROLE_TRAINER);
+  ASSERT_TRUE(trainer.register_worker().ok());
+  const auto a = trainer.take_assignment();
+  v1::SendLogsRequest request;
+  request.set_worker_id(trainer.id());
+  request.set_generation(trainer.generation());
+  request.set_assignment_id(a.assignment_id());
+  request.set_dropped_lines(4);
+  for (int i = 0; i < 5; ++i) {
+    auto* line = request.add_lines();
+    line->set_level("info");
+    line->set_text("line " + std::to_string(i));
+  }
+  v1::SendLogsResponse sent;
+  grpc::ClientContext send_context;
+  ASSERT_TRUE(trainer.stub().SendLogs(with_deadline(send_context), request, &sent).ok());
+  EXPECT_EQ(sent.accepted(), 5);
+  text = scrape();
+  EXPECT_EQ(sample(text, "toda_log_lines_total"), 5) << text;
+  EXPECT_EQ(sample(text, "toda_log_lines_dropped_total{reason=\"cap\"}"), 2);
+  EXPECT_EQ(sample(text, "toda_log_lines_dropped_total{reason=\"worker_queue\"}"), 4);
+  EXPECT_EQ(sample(text, "toda_rpc_requests_total{code=\"OK\",method=\"SendLogs\"}"), 1);
+  v1::StreamLogsRequest logs_request;
+  logs_request.set_id(id);
+  grpc::ClientContext logs_context;
+  auto logs = experiments->StreamLogs(with_deadline(logs_context), logs_request);
+  v1::LogBatch batch;
+  std::vector<std::string> kept;
+  std::int64_t dropped = 0;
+  while (logs->Read(&batch)) {
+    for (const auto& l : batch.lines()) kept.push_back(l.text());
+    dropped = batch.dropped_lines();
+  }
+  ASSERT_TRUE(logs->Finish().ok());
+  EXPECT_EQ(kept, (std::vector<std::string>{"line 2", "line 3", "line 4"}));  // the oldest went
+  EXPECT_EQ(dropped, 6);
+  EXPECT_EQ(sample(scrape(), "toda_rpc_open_streams{method=\"StreamLogs\",service=\"toda.v1.Experiments\"}"), 0);
 }
 
 // `toda coordinator --metrics-token-file`: the coordinator's own /metrics

@@ -2,10 +2,14 @@
 // heartbeat thread, the assignment flow, a lost lease (another registration
 // under the same id bumps the generation) aborting the assignment, a clear
 // error when nothing listens, checkpoint registrations that survive a
-// coordinator outage, and the retry backoff of the workers' loops.
+// coordinator outage, the retry backoff of the workers' loops, and the log
+// lines a LogShipper sends (bounded queue, lines between assignments left
+// out), read back with StreamLogs.
 #include "worker/worker_session.h"
 
 #include <gtest/gtest.h>
+#include <spdlog/sinks/null_sink.h>
+#include <spdlog/spdlog.h>
 
 #include <atomic>
 #include <set>
@@ -18,7 +22,9 @@
 #include "toda/v1/experiments.grpc.pb.h"
 #include "tests/data/zip_fixture.h"
 #include "tests/worker/worker_test_support.h"
+#include "worker/log_shipper.h"
 #include "worker/retry_backoff.h"
+#include "worker/worker_metrics.h"
 
 namespace toda::worker {
 namespace {
@@ -208,6 +214,106 @@ TEST(WorkerSession, AnIdleWorkerBacksOffWhileTheCoordinatorIsDown) {
   // plus one per poll; a loop without backoff polls thousands of times.
   EXPECT_LT(checks.load(), 120);
   session.stop();
+}
+
+std::vector<v1::LogLine> stored_logs(const std::string& target, const std::string& id, std::int64_t* dropped) {
+  auto stub = v1::Experiments::NewStub(rpc::make_channel(target));
+  v1::StreamLogsRequest request;
+  request.set_id(id);
+  grpc::ClientContext context;
+  auto reader = stub->StreamLogs(&context, request);
+  std::vector<v1::LogLine> lines;
+  v1::LogBatch batch;
+  while (reader->Read(&batch)) {
+    lines.insert(lines.end(), batch.lines().begin(), batch.lines().end());
+    *dropped = batch.dropped_lines();
+  }
+  EXPECT_TRUE(reader->Finish().ok());
+  return lines;
+}
+
+TEST(LogShipper, SendsTheAssignmentsLinesAndCountsWhatItDrops) {
+  ScratchDir dir("log_shipper");
+  server::CoordinatorServer coordinator(loopback(dir));
+  WorkerSession session(coordinator.target(), trainer());
+  const std::string id = submit_one_stage(coordinator.target());
+  const auto assignment = session.next_assignment(std::chrono::milliseconds(5000));
+  ASSERT_TRUE(assignment.has_value());
+  auto logger = std::make_shared<spdlog::logger>("shipped", std::make_shared<spdlog::sinks::null_sink_mt>());
+  logger->set_level(spdlog::level::debug);
+  {
+    LogShipperOptions options;
+    options.max_queued_lines = 4;
+    options.flush_interval = std::chrono::hours(1);  // only flush() and the destructor send
+    LogShipper shipper(session, options, logger);
+    logger->info("between assignments: not sent");
+    shipper.set_assignment(assignment->assignment_id());
+    logger->info("epoch {} of {}", 1, 2);
+    logger->warn("slow data");
+    logger->debug("detail");
+    logger->error("bad batch");
+    logger->info("over the bound: dropped");
+    EXPECT_EQ(shipper.dropped(), 1);
+    shipper.flush();
+    shipper.set_assignment("");
+    logger->info("after it: not sent");
+    shipper.set_assignment(assignment->assignment_id());
+    logger->info("sent by the destructor");
+  }
+  std::int64_t dropped = 0;
+  const auto lines = stored_logs(coordinator.target(), id, &dropped);
+  std::vector<std::string> texts, levels;
+  for (const auto& l : lines) {
+    texts.push_back(l.text());
+    levels.push_back(l.level());
+    EXPECT_EQ(l.worker_id(), session.worker_id());
+    EXPECT_EQ(l.stage(), v1::STAGE_TARGETMIX);
+    EXPECT_EQ(l.role(), "trainer");
+    EXPECT_EQ(l.rank(), 0);
+    EXPECT_GT(l.time_unix_ms(), 0);
+  }
+  EXPECT_EQ(texts, (std::vector<std::string>{"epoch 1 of 2", "slow data", "detail", "bad batch",
+                                             "sent by the destructor"}));
+  EXPECT_EQ(levels, (std::vector<std::string>{"info", "warning", "debug", "error", "info"}));
+  EXPECT_EQ(dropped, 1);
+  logger->info("after the shipper: the sink stays, inert");
+  session.stop();
+}
+
+TEST(WorkerMetrics, SeriesFollowTheAssignmentAndKeepAtMostTwoSets) {
+  TrainerMetrics m;
+  auto text = m.exported.text();
+  EXPECT_NE(text.find("toda_trainer_loss{experiment=\"\",rank=\"\",stage=\"\"} 0"), std::string::npos) << text;
+  EXPECT_NE(text.find("process_resident_memory_bytes"), std::string::npos);
+  EXPECT_NE(text.find("toda_build_info{"), std::string::npos);
+  m.bind("exp-000007", v1::STAGE_TARGETMIX, 1);
+  m.loss->Set(0.5);
+  m.step_compute_seconds->Observe(0.2);
+  m.phase(0).Increment(1);
+  text = m.exported.text();
+  EXPECT_NE(text.find("toda_trainer_loss{experiment=\"exp-000007\",rank=\"1\",stage=\"targetmix\"} 0.5"),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("toda_trainer_step_compute_seconds_count{experiment=\"exp-000007\",rank=\"1\",stage=\"targetmix\"} 1"),
+            std::string::npos);
+  EXPECT_NE(text.find("phase=\"data_wait\""), std::string::npos);
+  EXPECT_NE(text.find("experiment=\"\""), std::string::npos);  // the previous (unbound) ones stay one bind
+  m.bind("exp-000008", v1::STAGE_ADVMIX, 0);
+  text = m.exported.text();
+  EXPECT_EQ(text.find("experiment=\"\""), std::string::npos) << text;  // the unbound series are gone
+  EXPECT_NE(text.find("toda_trainer_loss{experiment=\"exp-000008\",rank=\"0\",stage=\"advmix\"} 0"), std::string::npos);
+  EXPECT_NE(text.find("toda_trainer_loss{experiment=\"exp-000007\",rank=\"1\",stage=\"targetmix\"} 0.5"),
+            std::string::npos);  // the previous assignment's, until the next one
+  m.bind("exp-000009", v1::STAGE_EVALUATE, 0);
+  text = m.exported.text();
+  EXPECT_EQ(text.find("exp-000007"), std::string::npos) << text;
+  EXPECT_NE(text.find("exp-000008"), std::string::npos);
+  EXPECT_NE(text.find("toda_trainer_loss{experiment=\"exp-000009\",rank=\"0\",stage=\"evaluate\"} 0"), std::string::npos);
+  AugmenterMetrics a;
+  a.bind("exp-000008", v1::STAGE_ADVMIX, 2);
+  a.batches->Increment();
+  EXPECT_NE(a.exported.text().find("toda_augmenter_batches_total{experiment=\"exp-000008\",rank=\"2\",stage=\"advmix\"} 1"),
+            std::string::npos);
 }
 
 TEST(RetryBackoff, GrowsExponentiallyWithJitterUpToTheCap) {
