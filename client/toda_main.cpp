@@ -15,6 +15,7 @@
 #include "client/data_commands.h"
 #include "client/eval_commands.h"
 #include "client/local_cluster.h"
+#include "client/sensor_command.h"
 #include "client/synth_command.h"
 #include "client/unknown_command.h"
 #include "client/viz_command.h"
@@ -61,6 +62,7 @@ int main(int argc, char** argv) {
   toda::client::add_data_commands(app, exit_code);
   toda::client::add_eval_commands(app, exit_code);
   toda::client::add_synth_command(app, exit_code);
+  toda::client::add_sensor_commands(app, exit_code);
   toda::client::add_augment_command(app, exit_code);
   toda::client::add_viz_commands(app, exit_code);
   toda::client::add_control_commands(app, exit_code);

@@ -83,6 +83,15 @@ runs:
   - {config: cutmix.yaml, name: cutmix_8ep, set: [stage1.epochs=8]}
   - {config: polar_enhanced.yaml, name: polar_enhanced_8ep, set: [stage1.epochs=8]}
   - {config: polar_enhanced_matching.yaml, name: targetmix_8ep, set: [stage1.epochs=8]}
+  # Diagnostic, added on 2026-12-20 AFTER every result above (issue 23):
+  # LiDAR distribution matching fed the target sensor that `toda sensor
+  # infer` estimated from 20 unlabelled target train scans
+  # (configs/sensors/inferred/synthetic_hard_target.yaml) instead of the
+  # sensor YAML; the TargetMix teacher and TODA on it. It changes no run
+  # above and no part of the benchmark; read against
+  # polar_enhanced_matching and toda_1pct, never as a Table row.
+  - {config: polar_enhanced_matching_inferred_target.yaml, name: targetmix_inferred_target}
+  - {config: toda.yaml, name: toda_inferred_target, teacher: targetmix_inferred_target, set: [labels.fraction=0.01]}
 comparisons:
   - [toda_1pct, ssda3d_1pct]
   - [toda_0p5pct, ssda3d_0p5pct]
@@ -101,3 +110,5 @@ comparisons:
   - [toda_on_polar_enhanced, toda_1pct]
   - [targetmix_8ep, polar_enhanced_8ep]
   - [polar_enhanced_8ep, cutmix_8ep]
+  - [targetmix_inferred_target, polar_enhanced_matching]
+  - [toda_inferred_target, toda_1pct]
