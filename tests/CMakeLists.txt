@@ -144,6 +144,13 @@ add_test(NAME local_cluster_restart_check
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/scripts/local_cluster_restart_check.sh"
           "${CMAKE_BINARY_DIR}/bin/toda" "${CMAKE_SOURCE_DIR}")
 set_tests_properties(local_cluster_restart_check PROPERTIES TIMEOUT 600)
+# A trainer SIGSTOPped mid-stage: its peer, blocked in an all-reduce, leaves
+# it when the coordinator aborts the attempt (not at the collective
+# timeout), exits to be started afresh, and the experiment still SUCCEEDED.
+add_test(NAME local_cluster_hang_check
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/scripts/local_cluster_hang_check.sh"
+          "${CMAKE_BINARY_DIR}/bin/toda" "${CMAKE_SOURCE_DIR}")
+set_tests_properties(local_cluster_hang_check PROPERTIES TIMEOUT 600)
 # A user cancels an experiment mid-stage: both trainers stop at once (not
 # after the sample stream's connect timeout), the checkpoint is kept, and
 # the same cluster runs the next experiment to SUCCEEDED.

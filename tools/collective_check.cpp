@@ -5,7 +5,14 @@
 //
 // Each rank r contributes (r + 1) * [0, 1, ..., n-1] in several tensors; the
 // sum must be world*(world+1)/2 * [0, ..., n-1] exactly. Exit code 0 when
-// every check passes, 1 on a wrong result, 2 on an error.
+// every check passes, 1 on a wrong result, 2 on an error, 3 when the wait
+// was interrupted (CollectiveInterrupted).
+//
+// Hang drills: --stall makes this rank join and then take no part (a
+// stopped peer: it sleeps for --timeout + 5 s); --interrupt-after-ms N sets
+// the group's interrupt to turn true N ms after the start, as the
+// coordinator's abort does for a trainer. An interrupted rank exits at
+// once (std::_Exit: its wedged group is never torn down).
 #include <ATen/ops/arange.h>
 #include <ATen/ops/equal.h>
 #include <ATen/ops/full.h>
@@ -13,6 +20,8 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <cstdlib>
+#include <thread>
 
 #include "worker/process_group.h"
 
@@ -22,6 +31,8 @@ int main(int argc, char** argv) {
   std::string backend_name = "gloo";
   std::int64_t elements = 1 << 20;
   int timeout_s = 60;
+  bool stall = false;
+  int interrupt_after_ms = -1;
   app.add_option("--backend", backend_name)->check(CLI::IsMember({"gloo", "nccl"}));
   app.add_option("--rank", spec.rank)->required();
   app.add_option("--world-size", spec.world_size)->required();
@@ -30,13 +41,29 @@ int main(int argc, char** argv) {
   app.add_option("--prefix", spec.prefix);
   app.add_option("--elements", elements)->check(CLI::Range(std::int64_t{1}, std::int64_t{1} << 31));
   app.add_option("--timeout", timeout_s)->check(CLI::PositiveNumber);
+  app.add_flag("--stall", stall, "join, then take no part in any collective");
+  app.add_option("--interrupt-after-ms", interrupt_after_ms, "interrupt every wait this long after the start")
+      ->check(CLI::NonNegativeNumber);
   CLI11_PARSE(app, argc, argv);
   spec.timeout = std::chrono::seconds(timeout_s);
+  const auto start = std::chrono::steady_clock::now();
+  const auto since_start_s = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
+  if (interrupt_after_ms >= 0) {
+    const auto at = start + std::chrono::milliseconds(interrupt_after_ms);
+    spec.interrupt = [at] { return std::chrono::steady_clock::now() >= at; };
+  }
 
   try {
     const auto backend = toda::worker::parse_collective_backend(backend_name);
     const int device = backend == toda::worker::CollectiveBackend::kNccl ? spec.rank : -1;
     auto group = toda::worker::ProcessGroup::join(spec, backend, device);
+    if (stall) {
+      spdlog::info("collective-check rank {}: joined, stalling", spec.rank);
+      std::this_thread::sleep_for(std::chrono::seconds(timeout_s + 5));
+      return 0;
+    }
     const auto options = at::TensorOptions()
                              .dtype(at::kFloat)
                              .device(device >= 0 ? at::Device(at::kCUDA, static_cast<c10::DeviceIndex>(device))
@@ -64,8 +91,12 @@ int main(int argc, char** argv) {
                  spec.rank, w, backend_name, sum_ok ? "ok" : "WRONG", broadcast_ok ? "ok" : "WRONG",
                  elements, ms);
     return sum_ok && broadcast_ok ? 0 : 1;
+  } catch (const toda::worker::CollectiveInterrupted& e) {
+    spdlog::warn("collective-check rank {}: {} after {:.2f} s", spec.rank, e.what(), since_start_s());
+    spdlog::default_logger()->flush();
+    std::_Exit(3);
   } catch (const std::exception& e) {
-    spdlog::error("collective-check rank {}: {}", spec.rank, e.what());
+    spdlog::error("collective-check rank {}: {} after {:.2f} s", spec.rank, e.what(), since_start_s());
     return 2;
   }
 }

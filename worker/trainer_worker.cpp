@@ -11,6 +11,7 @@
 #endif
 
 #include <algorithm>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -157,6 +158,9 @@ class TrainingRun {
     spec.rank = a_.rank();
     spec.world_size = a_.world_size();
     spec.timeout = o_.collective_timeout;
+    // A peer that stops answering (SIGSTOP, a partition) must not hold this
+    // rank until the timeout once the coordinator has aborted the attempt.
+    spec.interrupt = [this] { return assignment_stopped(session_, a_, o_); };
     group_ = ProcessGroup::join(spec, cuda ? CollectiveBackend::kNccl : CollectiveBackend::kGloo,
                                 cuda ? o_.cuda_device : -1);
     if (a_.augmenter_endpoints_size() == 0)
@@ -516,7 +520,9 @@ int run_trainer_worker(const TrainerWorkerOptions& o) {
   }
   {
     LogShipper logs(*session);  // the assignments' log lines, for `toda logs`
-    serve_assignments(*session, "trainer", [&] { return stop_requested(o); }, o.max_assignments,
+    // A wedged group (an interrupted collective) ends the loop: see below.
+    serve_assignments(*session, "trainer", [&] { return stop_requested(o) || process_has_wedged_group(); },
+                      o.max_assignments,
                       [&](const v1::Assignment& assignment) {
                         metrics.bind(assignment.experiment_id(), assignment.stage(), assignment.rank());
                         logs.set_assignment(assignment.assignment_id());
@@ -525,6 +531,17 @@ int run_trainer_worker(const TrainerWorkerOptions& o) {
                       });
   }
   session->stop();
+  if (process_has_wedged_group()) {
+    // A Gloo thread is still blocked on a stopped peer and holds this rank's
+    // sockets (and, on rank 0, the store's port) until the collective
+    // timeout; only a fresh process is sure to rendezvous again. The
+    // supervisor (`toda up`, Kubernetes, Slurm) starts one.
+    spdlog::error("trainer: a collective was interrupted and its group is wedged; exiting with {} so that this "
+                  "worker is started afresh",
+                  kExitWedgedGroup);
+    spdlog::default_logger()->flush();
+    std::_Exit(kExitWedgedGroup);
+  }
   return 0;
 }
 

@@ -16,7 +16,10 @@
 // It reports progress (epoch, step, loss, samples/s, ETA) and metrics at
 // most every `report_interval`, serves /metrics (worker_metrics.h), stops an
 // assignment when the coordinator aborts it (or its lease is lost), and
-// completes every assignment with its artifacts or its error.
+// completes every assignment with its artifacts or its error. An abort
+// also ends a wait in the rendezvous or in a Gloo collective within 100 ms
+// (a stopped peer would hold it until collective_timeout); the worker then
+// exits with kExitWedgedGroup.
 //
 // With check_parameters, after every step each rank hashes its parameters
 // (FNV-1a over their bytes), compares with rank 0's hash and fails the
@@ -48,8 +51,16 @@ struct TrainerWorkerOptions {
   const std::atomic<bool>* stop = nullptr;  // set (by a signal handler) to leave
 };
 
+// The exit status of a trainer whose group wedged: a collective or the
+// rendezvous was interrupted by an abort while a peer had stopped answering
+// (process_group.h). The worker leaves at once (the coordinator already
+// ended the attempt) so that its supervisor starts it afresh. 75 is
+// sysexits' EX_TEMPFAIL: try again.
+inline constexpr int kExitWedgedGroup = 75;
+
 // Runs until *options.stop or max_assignments; returns the exit code (0 on
-// a clean stop, 1 when registration failed).
+// a clean stop, 1 when registration failed); exits with kExitWedgedGroup
+// (without returning) after an interrupted collective.
 int run_trainer_worker(const TrainerWorkerOptions& options);
 
 // FNV-1a 64 over the bytes of every tensor, in order (CPU copies).
