@@ -151,6 +151,13 @@ add_test(NAME local_cluster_hang_check
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/scripts/local_cluster_hang_check.sh"
           "${CMAKE_BINARY_DIR}/bin/toda" "${CMAKE_SOURCE_DIR}")
 set_tests_properties(local_cluster_hang_check PROPERTIES TIMEOUT 600)
+# The artifact disk fills mid-stage (a tmpfs in a private mount namespace;
+# skips, code 77, where none can be made): the experiment FAILED at once
+# with "No space left on device", without a retry, its older checkpoints intact.
+add_test(NAME local_cluster_full_disk_check
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/scripts/local_cluster_full_disk_check.sh"
+          "${CMAKE_BINARY_DIR}/bin/toda" "${CMAKE_SOURCE_DIR}")
+set_tests_properties(local_cluster_full_disk_check PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 # A user cancels an experiment mid-stage: both trainers stop at once (not
 # after the sample stream's connect timeout), the checkpoint is kept, and
 # the same cluster runs the next experiment to SUCCEEDED.
