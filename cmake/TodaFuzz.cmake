@@ -57,8 +57,9 @@ target_link_libraries(toda_fuzz_wire PUBLIC toda_fuzz_proto toda_augment)
 
 # The coordinator core and its access rules (its metrics name status codes
 # through proto/rpc_host, which comes along with its two helpers).
-set(_toda_fuzz_server_sources access_control artifact_registry config_paths coordinator coordinator_metrics
-    coordinator_store experiment_config experiment_state metrics_endpoint principals rendezvous scheduler sqlite_db)
+set(_toda_fuzz_server_sources access_control artifact_files artifact_registry config_paths coordinator
+    coordinator_metrics coordinator_store experiment_config experiment_state metrics_endpoint principals
+    process_metrics rendezvous scheduler sha256 sqlite_db)
 list(TRANSFORM _toda_fuzz_server_sources PREPEND "${CMAKE_SOURCE_DIR}/server/")
 list(TRANSFORM _toda_fuzz_server_sources APPEND ".cpp")
 add_library(toda_fuzz_server STATIC ${_toda_fuzz_server_sources}

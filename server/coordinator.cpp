@@ -80,6 +80,13 @@ void require_valid_profile(const v1::StageProfile& p) {
   }
 }
 
+// "resumed by alice: node fixed": a resume's or retry's reason.
+std::string requeue_reason(std::string what, const std::string& by, const std::string& why) {
+  if (!by.empty()) what += " by " + by;
+  if (!why.empty()) what += ": " + why;
+  return what;
+}
+
 std::vector<v1::Stage> plan_stages(const v1::Experiment& e) {
   std::vector<v1::Stage> stages;
   for (const auto& p : e.plan()) stages.push_back(p.stage());
@@ -828,9 +835,7 @@ v1::Experiment Coordinator::resume(const v1::ResumeExperimentRequest& request, c
     fail(StatusCode::FAILED_PRECONDITION, "experiment '" + e.id() + "' is " + state_name(e.state()) +
                                               "; only FAILED or CANCELLED experiments can be resumed");
   }
-  std::string reason = "resumed";
-  if (!by.empty()) reason += " by " + by;
-  if (!request.reason().empty()) reason += ": " + request.reason();
+  const std::string reason = requeue_reason("resumed", by, request.reason());
   AttemptRow next_attempt;
   {
     SqliteTransaction tx(store_.db());
@@ -880,9 +885,7 @@ v1::Experiment Coordinator::retry(const v1::RetryExperimentRequest& request, con
     fail(StatusCode::FAILED_PRECONDITION, "experiment '" + e.id() + "' is " + state_name(e.state()) +
                                               "; only FAILED or CANCELLED experiments can be retried");
   }
-  std::string reason = "retried from the start";
-  if (!by.empty()) reason += " by " + by;
-  if (!request.reason().empty()) reason += ": " + request.reason();
+  const std::string reason = requeue_reason("retried from the start", by, request.reason());
   AttemptRow first;
   {
     SqliteTransaction tx(store_.db());

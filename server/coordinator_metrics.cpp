@@ -12,8 +12,6 @@
 #include "server/experiment_state.h"
 #include "server/metrics_endpoint.h"
 #include "server/process_metrics.h"
-#include "toda/v1/experiments.grpc.pb.h"
-#include "toda/v1/workers.grpc.pb.h"
 
 namespace toda::server {
 
@@ -93,13 +91,12 @@ CoordinatorMetrics::CoordinatorMetrics()
   set_workers({});
   // The methods come from the services' descriptors, so a new RPC has its
   // series (at 0 from the start) without an edit here.
-  const auto* pool = google::protobuf::DescriptorPool::generated_pool();
-  for (const auto& service : {v1::Experiments::service_full_name(), v1::Workers::service_full_name()}) {
-    const auto* descriptor = pool->FindServiceByName(service);
-    if (!descriptor) throw std::logic_error(std::string("no descriptor for ") + service);
+  for (const auto* descriptor : {v1::Experiment::descriptor()->file()->FindServiceByName("Experiments"),
+                                 v1::Worker::descriptor()->file()->FindServiceByName("Workers")}) {
+    if (!descriptor) throw std::logic_error("the toda.v1 service descriptors are missing");
     for (int i = 0; i < descriptor->method_count(); ++i) {
       const auto* m = descriptor->method(i);
-      const prometheus::Labels labels{{"service", service}, {"method", m->name()}};
+      const prometheus::Labels labels{{"service", descriptor->full_name()}, {"method", m->name()}};
       rpc_duration_.Add({{"method", m->name()}}, rpc_buckets());
       rpc_requests_.Add({{"method", m->name()}, {"code", "OK"}});
       MethodSeries& series = methods_[m->name()];

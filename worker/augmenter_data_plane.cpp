@@ -50,6 +50,7 @@ bool AugmenterDataPlane::sent_all() const {
 
 grpc::Status AugmenterDataPlane::StreamBatches(grpc::ServerContext* context, const v1::StreamBatchesRequest* request,
                                                grpc::ServerWriter<v1::BatchChunk>* writer) {
+  const OpenStream open(metrics_);  // toda_rpc_open_streams while the call runs
   if (auto refused = check_data_plane_caller(*context, access_); !refused.ok()) return refused;
   const std::string peer = rpc::peer_host(context->peer());
   const auto slot = streams_.try_open(peer);

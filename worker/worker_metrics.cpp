@@ -147,7 +147,9 @@ TrainerMetrics::TrainerMetrics() {
   }
 }
 
-AugmenterMetrics::AugmenterMetrics() {
+AugmenterMetrics::AugmenterMetrics()
+    : open_streams(gauges(exported.registry(), "toda_rpc_open_streams", "Server streams open now, by service and method")
+                       .Add({{"service", "toda.v1.DataPlane"}, {"method", "StreamBatches"}})) {
   auto& r = exported.registry();
   series.follow(counters(r, "toda_augmenter_batches_total", "Step batches streamed"), &batches);
   series.follow(histograms(r, "toda_augmenter_augment_seconds", "Time to build one step batch"), &augment_seconds,

@@ -22,6 +22,9 @@
 //     toda_augmenter_augment_seconds         histogram: time to build one step batch
 //     toda_augmenter_stream_bytes_total      counter: tensor bytes streamed
 //     toda_augmenter_queue_depth             gauge: batches built ahead, waiting to be sent
+//     toda_rpc_open_streams{service,method}  gauge: StreamBatches calls open now (service
+//                                            toda.v1.DataPlane; the coordinator's metric name);
+//                                            not labelled by assignment
 //
 // Every series carries the labels experiment, stage and rank (trainers: the
 // rank; augmenters: the index in the group) of the assignment the worker
@@ -145,6 +148,23 @@ struct AugmenterMetrics {
   CurrentSeries<prometheus::Histogram> augment_seconds;
   CurrentSeries<prometheus::Counter> stream_bytes;
   CurrentSeries<prometheus::Gauge> queue_depth;
+  prometheus::Gauge& open_streams;
+};
+
+// Counts one open StreamBatches call while it lives; `metrics` may be null.
+class OpenStream {
+ public:
+  explicit OpenStream(AugmenterMetrics* metrics) : metrics_(metrics) {
+    if (metrics_) metrics_->open_streams.Increment();
+  }
+  ~OpenStream() {
+    if (metrics_) metrics_->open_streams.Decrement();
+  }
+  OpenStream(const OpenStream&) = delete;
+  OpenStream& operator=(const OpenStream&) = delete;
+
+ private:
+  AugmenterMetrics* metrics_;
 };
 
 }  // namespace toda::worker

@@ -312,6 +312,13 @@ TEST(WorkerMetrics, SeriesFollowTheAssignmentAndKeepAtMostTwoSets) {
   AugmenterMetrics a;
   a.bind("exp-000008", v1::STAGE_ADVMIX, 2);
   a.batches->Increment();
+  {
+    const OpenStream open(&a);
+    EXPECT_NE(a.exported.text().find("toda_rpc_open_streams{method=\"StreamBatches\",service=\"toda.v1.DataPlane\"} 1"),
+              std::string::npos);
+  }
+  EXPECT_NE(a.exported.text().find("toda_rpc_open_streams{method=\"StreamBatches\",service=\"toda.v1.DataPlane\"} 0"),
+            std::string::npos);
   EXPECT_NE(a.exported.text().find("toda_augmenter_batches_total{experiment=\"exp-000008\",rank=\"2\",stage=\"advmix\"} 1"),
             std::string::npos);
 }
