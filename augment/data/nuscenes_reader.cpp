@@ -38,7 +38,7 @@ std::vector<std::size_t> select_scenes(const Database& db, const std::string& sp
   }
   std::unordered_map<std::string, std::size_t> by_name;
   for (std::size_t i = 0; i < scenes.size(); ++i) by_name.emplace(scenes[i].name, i);
-  const std::string text = read_file_bytes(split);
+  const std::string text = read_file_bytes(split, kMaxSplitBytes);
   std::unordered_map<std::size_t, std::size_t> listed_on;  // scene index -> line
   std::size_t line_no = 0, start = 0;
   while (start <= text.size()) {

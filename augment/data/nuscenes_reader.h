@@ -8,7 +8,7 @@
 // Split: "all" (every scene, in scene-table order), or the path of a text
 // file with one scene name per line ("scene-0061"; blank lines and lines
 // starting with '#' are skipped; an unknown name is an error naming the
-// file and line). Frames are the split's samples, scene by scene, first to
+// file and line; a file over kMaxSplitBytes is refused before reading). Frames are the split's samples, scene by scene, first to
 // last; a frame id is a sample token.
 //
 // Frame contents:
@@ -52,6 +52,10 @@
 #include "augment/data/nuscenes_pointcloud.h"
 
 namespace toda::data {
+
+// A split file lists scene names (nuScenes has 1000 scenes): 1 MiB is
+// thousands of times more than any real one.
+inline constexpr std::size_t kMaxSplitBytes = std::size_t{1} << 20;
 
 struct NuScenesReaderOptions {
   int min_lidar_points = 1;          // drop annotations with fewer LiDAR points (0 keeps all)

@@ -232,7 +232,9 @@ std::string serialise_results(const Results& results) {
 }
 
 
-Results read_results_file(const std::string& path) { return parse_results(read_file_bytes(path), path); }
+Results read_results_file(const std::string& path) {
+  return parse_results(read_file_bytes(path, kMaxResultsBytes), path);
+}
 
 void write_results_file(const std::string& path, const Results& results) {
   write_file_bytes(path, serialise_results(results));

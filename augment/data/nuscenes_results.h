@@ -72,6 +72,9 @@ bool operator==(const Results& a, const Results& b);
 // `source` names the file in errors.
 Results parse_results(std::string_view json_text, const std::string& source);
 std::string serialise_results(const Results& results);
+// read_results_file refuses a file over kMaxResultsBytes before reading it
+// (the devkit's cap of 500 boxes x 6019 val samples is about 1 GiB of JSON).
+inline constexpr std::size_t kMaxResultsBytes = std::size_t{2} << 30;
 Results read_results_file(const std::string& path);
 void write_results_file(const std::string& path, const Results& results);
 

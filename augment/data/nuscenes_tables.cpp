@@ -417,7 +417,7 @@ std::string serialise_table(const std::vector<Record>& records) {
 
 template <typename Record>
 std::vector<Record> read_table_file(const std::string& path) {
-  return parse_table<Record>(read_file_bytes(path), path);
+  return parse_table<Record>(read_file_bytes(path, kMaxTableBytes), path);
 }
 
 template <typename Record>

@@ -178,7 +178,10 @@ template <typename Record>
 std::string serialise_table(const std::vector<Record>& records);
 
 // File helpers over the two above. read_table_file throws DatasetError when
-// the file cannot be read.
+// the file cannot be read or is larger than kMaxTableBytes (checked before
+// reading: the largest table of v1.0-trainval, sample_data.json, is well
+// under 1 GiB; parsing takes several times the file in memory).
+inline constexpr std::size_t kMaxTableBytes = std::size_t{2} << 30;
 template <typename Record>
 std::vector<Record> read_table_file(const std::string& path);
 template <typename Record>

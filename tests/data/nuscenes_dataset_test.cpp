@@ -218,6 +218,17 @@ TEST(NuScenesDataset, SplitFileSelectsScenes) {
   EXPECT_THROW(open_nuscenes_reader(root, "v1.0-mini", split), DatasetError);
   EXPECT_THROW(open_nuscenes_reader(root, "v1.0-mini", root + "/missing.txt"), DatasetError);
   EXPECT_THROW(open_nuscenes_reader(root, "v9.9", "all"), DatasetError);
+  // A split file over its limit is refused before it is read (sparse: no disk used).
+  std::filesystem::resize_file(split, kMaxSplitBytes + 1);
+  try {
+    open_nuscenes_reader(root, "v1.0-mini", split);
+    FAIL() << "read a split file over the limit";
+  } catch (const DatasetError& e) {
+    EXPECT_NE(std::string(e.what()).find("val.txt: " + std::to_string(kMaxSplitBytes + 1) + " bytes, more than the " +
+                                         std::to_string(kMaxSplitBytes)),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(NuScenesDataset, WriterRejectsBadFramesAndKeepsGoing) {

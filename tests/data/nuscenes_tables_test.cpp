@@ -228,5 +228,22 @@ TEST(NuScenesTables, FilesRoundTripAndMissingFileIsNamed) {
   }
 }
 
+// A table over the size limit is refused before it is read (sparse: no disk used).
+TEST(NuScenesTables, ATableOverTheSizeLimitIsRefusedUnread) {
+  const ScratchDir scratch("nuscenes_table_limit");
+  const std::string path = scratch.path + "/sample_data.json";
+  write_table_file<SampleData>(path, {});
+  std::filesystem::resize_file(path, kMaxTableBytes + 1);
+  try {
+    read_table_file<SampleData>(path);
+    FAIL() << "read a table over the limit";
+  } catch (const DatasetError& e) {
+    EXPECT_NE(std::string(e.what()).find("sample_data.json: " + std::to_string(kMaxTableBytes + 1) +
+                                         " bytes, more than the " + std::to_string(kMaxTableBytes)),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace toda::data::nuscenes
