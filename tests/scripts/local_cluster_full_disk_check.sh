@@ -20,34 +20,14 @@ if [[ "${TODA_IN_MOUNT_NS:-}" != 1 ]]; then
   else ns=(unshare --user --map-root-user --mount); fi
   TODA_IN_MOUNT_NS=1 exec "${ns[@]}" bash "$0" "$@"
 fi
-work="$(mktemp -d)"
-up_pid=""
-cleanup() {
-  if [[ -n "$up_pid" ]] && kill -0 "$up_pid" 2>/dev/null; then kill -TERM "$up_pid"; wait "$up_pid" || true; fi
-  umount "$work/cluster/artifacts" 2>/dev/null || true
-  rm -rf "$work"
-}
-trap cleanup EXIT
-fail() { echo "FAIL: $*"; echo "--- toda up stdout (tail)"; tail -30 "$work/up.out" || true;
-         echo "--- stderr (tail)"; tail -40 "$work/up.err" || true; exit 1; }
+source "$(dirname "$0")/tiny_cluster_lib.sh"
+on_exit='umount "$work/cluster/artifacts" 2>/dev/null'
 
-"$toda" synth "$src/configs/benchmarks/synthetic_waymo_to_nuscenes.yaml" --out "$work/data" --count 16 --threads 2 \
-  >/dev/null 2>"$work/synth.err" || { tail "$work/synth.err"; exit 1; }
+tiny_cluster_data
 mkdir -p "$work/cluster/artifacts"
 mount -t tmpfs -o size=16m tmpfs "$work/cluster/artifacts" || { echo "SKIP: cannot mount a tmpfs"; exit 77; }
-"$toda" up --dir "$work/cluster" --metrics-port -1 --restarts 0 \
-  --submit "$src/tests/scripts/local_cluster_tiny.yaml" \
-  --set "data.source.root=$work/data/source" --set "data.target_train.root=$work/data/target" \
-  --set "data.target_val.root=$work/data/target" --set "output_dir=$work/cluster/runs/cluster_tiny" \
-  --set stage1.epochs=4 --set checkpoint_every_steps=1 --timeout 400 >"$work/up.out" 2>"$work/up.err" &
-up_pid=$!
-
-for _ in $(seq 1 600); do
-  kill -0 "$up_pid" 2>/dev/null || fail "toda up ended before the disk filled"
-  grep -Eq "TARGETMIX step ([2-9]|[1-9][0-9])/" "$work/up.out" && break
-  sleep 0.2
-done
-grep -Eq "TARGETMIX step ([2-9]|[1-9][0-9])/" "$work/up.out" || fail "stage 1 made no progress"
+start_tiny_cluster --restarts 0 --timeout 400
+wait_for_stage1_step 2
 ckpts="$work/cluster/artifacts/exp-000001/targetmix/g0/checkpoints"
 before=$(ls "$ckpts"/step_*.pt 2>/dev/null | wc -l)
 [[ "$before" -gt 0 ]] || fail "no checkpoint before the disk filled"

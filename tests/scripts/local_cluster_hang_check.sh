@@ -14,35 +14,15 @@
 #   local_cluster_hang_check.sh TODA_EXE SOURCE_DIR
 set -euo pipefail
 toda="$1"; src="$2"
-work="$(mktemp -d)"
-up_pid=""
+source "$(dirname "$0")/tiny_cluster_lib.sh"
 victim=""
-cleanup() {
-  [[ -n "$victim" ]] && kill -CONT "$victim" 2>/dev/null || true
-  if [[ -n "$up_pid" ]] && kill -0 "$up_pid" 2>/dev/null; then kill -TERM "$up_pid"; wait "$up_pid" || true; fi
-  rm -rf "$work"
-}
-trap cleanup EXIT
-fail() { echo "FAIL: $*"; echo "--- toda up stdout (tail)"; tail -30 "$work/up.out" || true;
-         echo "--- stderr (tail)"; tail -40 "$work/up.err" || true; exit 1; }
+on_exit='[[ -n "$victim" ]] && kill -CONT "$victim" 2>/dev/null'
 
-"$toda" synth "$src/configs/benchmarks/synthetic_waymo_to_nuscenes.yaml" --out "$work/data" --count 16 --threads 2 \
-  >/dev/null 2>"$work/synth.err" || { tail "$work/synth.err"; exit 1; }
-"$toda" up --dir "$work/cluster" --metrics-port -1 --restarts 2 \
-  --submit "$src/tests/scripts/local_cluster_tiny.yaml" \
-  --set "data.source.root=$work/data/source" --set "data.target_train.root=$work/data/target" \
-  --set "data.target_val.root=$work/data/target" --set "output_dir=$work/cluster/runs/cluster_tiny" \
-  --set stage1.epochs=4 --set checkpoint_every_steps=1 --timeout 500 >"$work/up.out" 2>"$work/up.err" &
-up_pid=$!
-
-for _ in $(seq 1 600); do
-  kill -0 "$up_pid" 2>/dev/null || fail "toda up ended before the SIGSTOP"
-  victim=$(sed -n 's/^trainer 1  pid \([0-9]*\).*/\1/p' "$work/up.out" | head -1)
-  if [[ -n "$victim" ]] && grep -Eq "TARGETMIX step ([3-9]|[1-9][0-9])/" "$work/up.out"; then break; fi
-  sleep 0.2
-done
+tiny_cluster_data
+start_tiny_cluster --restarts 2 --timeout 500
+wait_for_stage1_step 3
+victim=$(trainer_pid 1)
 [[ -n "$victim" ]] || fail "no trainer 1 pid printed"
-grep -Eq "TARGETMIX step ([3-9]|[1-9][0-9])/" "$work/up.out" || fail "stage 1 made no progress to interrupt"
 kill -STOP "$victim"
 stopped_at=$SECONDS
 echo "stopped trainer 1 (pid $victim) during stage 1"
