@@ -267,9 +267,9 @@ TEST(StreamedSampleSource, TwoRanksReadTheContractOrderFromTwoAugmenters) {
   EXPECT_TRUE(a.plane.sent_all());
   EXPECT_TRUE(b.plane.sent_all());
   // Blocks of 2 steps: a streamed rank 0's steps 0, 1, 4, 5 and all 6 of rank 1's; b rank 0's 2, 3.
-  EXPECT_EQ(a.metrics.batches.Value(), 10.0);
-  EXPECT_EQ(b.metrics.batches.Value(), 2.0);
-  EXPECT_GT(a.metrics.stream_bytes.Value(), 0.0);
+  EXPECT_EQ(a.metrics.batches->Value(), 10.0);
+  EXPECT_EQ(b.metrics.batches->Value(), 2.0);
+  EXPECT_GT(a.metrics.stream_bytes->Value(), 0.0);
 }
 
 TEST(StreamedSampleSource, AnAugmenterWithAnotherSeedBreaksTheContract) {
