@@ -248,14 +248,11 @@ c10::intrusive_ptr<c10d::Backend> connect_interruptibly(const RendezvousSpec& sp
 std::unique_ptr<ProcessGroup> ProcessGroup::join(const RendezvousSpec& spec, CollectiveBackend backend,
                                                  int cuda_device) {
   validate(spec);
-#ifdef TODA_WITH_CUDA
-  // The caller's thread works on this rank's GPU too, also when connect()
-  // runs on a thread of its own.
-  if (backend == CollectiveBackend::kNccl && cuda_device >= 0)
-    c10::cuda::set_device(static_cast<c10::DeviceIndex>(cuda_device));
-#endif
+  // NCCL groups rendezvous on the caller's thread, as before (connect()
+  // sets the caller's CUDA device); only Gloo's wait is interruptible.
+  const bool interruptible = spec.interrupt && backend == CollectiveBackend::kGloo;
   c10::intrusive_ptr<c10d::Backend> pg =
-      spec.interrupt ? connect_interruptibly(spec, backend, cuda_device) : connect(spec, backend, cuda_device);
+      interruptible ? connect_interruptibly(spec, backend, cuda_device) : connect(spec, backend, cuda_device);
   spdlog::info("process group: rank {}/{} joined via {} ({}:{} prefix '{}')", spec.rank,
                spec.world_size, to_string(backend), spec.host, spec.port, spec.prefix);
   return std::make_unique<C10dProcessGroup>(std::move(pg), backend, spec.rank, spec.world_size, spec.interrupt);

@@ -9,7 +9,7 @@
 // Interrupts: neither c10d's Gloo backend nor its TCPStore can cancel a wait
 // for a peer that stopped answering (a SIGSTOPped or partitioned rank): they
 // block until RendezvousSpec::timeout. With RendezvousSpec::interrupt set,
-// the rendezvous and every Gloo collective wait in slices of 100 ms and ask
+// a Gloo group's rendezvous and its collectives wait in slices of 100 ms and ask
 // it; when it has said yes (the coordinator aborted the attempt, the worker
 // is stopping) for 3 s and the peers have not ended the wait themselves (a
 // healthy peer leaving closes its connections, and the collective fails as
@@ -18,8 +18,9 @@
 // destroyed (its destructor would block until the timeout, and rank 0's
 // store keeps its port), and process_has_wedged_group() turns true; the
 // worker should exit and let its supervisor (`toda up`, Kubernetes, Slurm)
-// start it afresh, as torchrun's agent does with a hung group. NCCL's own
-// watchdog handles NCCL hangs (its collectives do not block the host).
+// start it afresh, as torchrun's agent does with a hung group. NCCL groups
+// are left as they were: their rendezvous waits until `timeout`, and NCCL's
+// own watchdog handles NCCL hangs (its collectives do not block the host).
 #pragma once
 
 #include <ATen/core/Tensor.h>
@@ -46,7 +47,7 @@ struct RendezvousSpec {
   int rank = 0;                    // in [0, world_size)
   int world_size = 1;              // >= 1
   std::chrono::milliseconds timeout{60000};  // rendezvous and collective timeout
-  // Asked every 100 ms while this rank waits for its peers (rendezvous, Gloo
+  // Gloo only: asked every 100 ms while this rank waits for its peers (rendezvous,
   // collectives); true for 3 s ends the wait with CollectiveInterrupted.
   // Unset: wait until `timeout`. Called from the waiting thread; must not throw.
   std::function<bool()> interrupt;
