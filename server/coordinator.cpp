@@ -795,6 +795,19 @@ v1::Experiment Coordinator::cancel(const v1::CancelExperimentRequest& request) {
   return e;
 }
 
+int Coordinator::forgive_failures_locked(const std::vector<AttemptRow>& attempts, std::optional<v1::Stage> stage) {
+  int max_generation = -1;
+  for (AttemptRow a : attempts) {
+    if (stage && a.stage != *stage) continue;
+    max_generation = std::max(max_generation, a.generation);
+    if (a.status == v1::ATTEMPT_STATUS_FAILED && a.counts_toward_limit) {
+      a.counts_toward_limit = false;
+      store_.put_attempt(a);
+    }
+  }
+  return max_generation;
+}
+
 void Coordinator::requeue_final_locked(ExperimentRow& row, v1::ExperimentState next, AttemptRow& attempt,
                                        const std::string& reason, const std::string& note) {
   auto& e = row.experiment;
@@ -839,19 +852,9 @@ v1::Experiment Coordinator::resume(const v1::ResumeExperimentRequest& request, c
   AttemptRow next_attempt;
   {
     SqliteTransaction tx(store_.db());
-    // The stage gets max_attempts fresh attempts: its earlier failures no
-    // longer count (they stay in the history, with their errors).
-    int max_generation = -1;
-    for (auto a : attempts) {
-      if (a.stage != stage) continue;
-      max_generation = std::max(max_generation, a.generation);
-      if (a.status == v1::ATTEMPT_STATUS_FAILED && a.counts_toward_limit) {
-        a.counts_toward_limit = false;
-        store_.put_attempt(a);
-      }
-    }
+    // The stage gets max_attempts fresh attempts.
     next_attempt.stage = stage;
-    next_attempt.generation = max_generation + 1;
+    next_attempt.generation = forgive_failures_locked(attempts, stage) + 1;
     requeue_final_locked(row, *next, next_attempt, reason, "resumes from the newest valid checkpoint");
     tx.commit();
   }
@@ -889,18 +892,9 @@ v1::Experiment Coordinator::retry(const v1::RetryExperimentRequest& request, con
   AttemptRow first;
   {
     SqliteTransaction tx(store_.db());
-    // The new run's attempts come after every earlier one, and the earlier
-    // failures no longer count against its limits.
-    int max_generation = -1;
-    for (auto a : store_.attempts(e.id())) {
-      max_generation = std::max(max_generation, a.generation);
-      if (a.status == v1::ATTEMPT_STATUS_FAILED && a.counts_toward_limit) {
-        a.counts_toward_limit = false;
-        store_.put_attempt(a);
-      }
-    }
+    // The new run's attempts come after every earlier one.
     first.stage = e.plan(0).stage();
-    first.generation = max_generation + 1;
+    first.generation = forgive_failures_locked(store_.attempts(e.id()), std::nullopt) + 1;
     e.set_retry_generation(first.generation);
     requeue_final_locked(row, *next, first, reason, "no earlier checkpoint is used");
     tx.commit();

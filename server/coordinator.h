@@ -42,7 +42,9 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "server/artifact_registry.h"
 #include "server/config_paths.h"
@@ -205,6 +207,11 @@ class Coordinator {
   // caller's transaction.
   void requeue_final_locked(ExperimentRow& row, v1::ExperimentState next, AttemptRow& attempt,
                             const std::string& reason, const std::string& note);
+  // Before a resume or retry: the earlier failed attempts (of `stage` only,
+  // or of every stage) stop counting against max_attempts (they stay in the
+  // history). Returns the highest generation among those attempts, -1 if
+  // none. Inside the caller's transaction.
+  int forgive_failures_locked(const std::vector<AttemptRow>& attempts, std::optional<v1::Stage> stage);
   void publish_gauges_locked();
   void recover_locked();
 

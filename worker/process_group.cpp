@@ -59,14 +59,18 @@ const char* to_string(CollectiveBackend backend) {
 
 namespace {
 
+// Counts one more wedged group of this process, and says so.
+void count_wedged_group(int rank, const char* what) {
+  ++g_wedged_groups;
+  spdlog::warn("process group: rank {} left a blocked {} (interrupted); the group is wedged and will not be reused",
+               rank, what);
+}
+
 // Set by the first interrupted wait of a group; the group is then wedged.
 struct WedgeState {
   std::atomic<bool> wedged{false};
   void mark(int rank, const char* what) {
-    if (wedged.exchange(true)) return;
-    ++g_wedged_groups;
-    spdlog::warn("process group: rank {} left a blocked {} (interrupted); the group is wedged and will not be reused",
-                 rank, what);
+    if (!wedged.exchange(true)) count_wedged_group(rank, what);
   }
 };
 
@@ -236,7 +240,7 @@ c10::intrusive_ptr<c10d::Backend> connect_interruptibly(const RendezvousSpec& sp
   InterruptClock clock(spec.interrupt);
   while (joined.wait_for(kInterruptPoll) != std::future_status::ready) {
     if (clock.expired()) {
-      WedgeState().mark(spec.rank, "rendezvous");
+      count_wedged_group(spec.rank, "rendezvous");  // no group object exists yet
       throw CollectiveInterrupted("rendezvous interrupted while waiting for the other ranks (attempt aborted or worker stopping)");
     }
   }
